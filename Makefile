@@ -1,0 +1,50 @@
+# PA10-7C ROS 2 suite. Two commands do everything on a fresh machine:
+#   make demo   set up (venv, pinned dependencies, colcon build), then run the main job
+#   make test   the same set-up, then every test (unit tests of each package + integration tests)
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV ?= .venv
+WITH_ENV := VENV=$(abspath $(VENV)) scripts/with_env.sh
+STAMP := $(VENV)/.pa10-installed
+PACKAGES := pa10_msgs_py pa10_kinematics pa10_dynamics pa10_driver pa10_teleop
+SOURCES := $(shell find $(PACKAGES) -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' -o -name '*.cmake' -o -name '*.yaml' | grep -v /test/) $(wildcard pa10_msgs_py/pa10_msgs_py/*.py)
+PYTEST_ARGS ?=
+
+.PHONY: setup build demo test unit integration bench experiments clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements/requirements.txt requirements/constraints.txt
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install -q --disable-pip-version-check 'pip<25'
+	$(VENV)/bin/python -m pip install -q --disable-pip-version-check -r requirements/requirements.txt -c requirements/constraints.txt
+	touch $@
+
+build: install/.pa10-built
+
+install/.pa10-built: $(STAMP) $(SOURCES) colcon.meta
+	$(WITH_ENV) colcon --log-base log build --symlink-install --metas colcon.meta --event-handlers console_cohesion- status- \
+		--base-paths $(PACKAGES)
+	touch $@
+
+demo: build
+	$(WITH_ENV) python scripts/demo.py
+
+test: build
+	$(WITH_ENV) python -P -m pytest $(PYTEST_ARGS)
+
+unit: build
+	$(WITH_ENV) python -P -m pytest -m 'not integration' $(PYTEST_ARGS)
+
+integration: build
+	$(WITH_ENV) python -P -m pytest -m integration $(PYTEST_ARGS)
+
+bench: build
+	$(WITH_ENV) python bench/run_all.py
+
+experiments: build
+	$(WITH_ENV) python scripts/experiments.py
+
+clean:
+	rm -rf build install log

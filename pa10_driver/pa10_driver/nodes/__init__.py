@@ -1,0 +1,1 @@
+"""ROS node layer (thin: parameters, message conversion, calls into the core)."""

@@ -1,0 +1,27 @@
+import os
+
+from setuptools import find_packages, setup
+
+package_name = 'pa10_dynamics'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        (os.path.join('share', package_name), ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='PA10 suite maintainers',
+    maintainer_email='pa10-suite@example.org',
+    description='PA10 equations of motion (thesis Lagrange form and pinocchio), jerk-limited trajectories with ruckig, the computed_torque node.',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            'computed_torque = pa10_dynamics.nodes.computed_torque:main',
+        ],
+    },
+)
