@@ -131,10 +131,14 @@ class ArmPhysics:
         Returns:
             The :class:`ArmState` at the end of the interval (``effort`` = applied joint torque, or
             the holding torque on locked axes).
+
+        Raises:
+            ValueError: ``dt`` not a finite number > 0.
         """
         dt = float(dt)
         if not math.isfinite(dt) or dt <= 0.0:
             raise ValueError(f'dt must be a finite number > 0, got {dt!r}')
+        pin = self._pin
         mode = np.asarray(command.mode, dtype=int).reshape(N_AXES)
         value = np.nan_to_num(np.asarray(command.value, dtype=float).reshape(N_AXES))
         servo_on = np.asarray(command.servo_on, dtype=bool).reshape(N_AXES)
@@ -143,65 +147,63 @@ class ArmPhysics:
         free = ~locked
         speed = free & (mode == int(AxisMode.SPEED))
         torque = free & ~speed
-        v_cmd = np.clip(value, -self._v_max, self._v_max)
-        tau_cmd = np.clip(value, -self._tau_max, self._tau_max)
+        any_speed, any_locked, any_free = bool(speed.any()), bool(locked.any()), bool(free.any())
+        v_cmd = np.minimum(np.maximum(value, -self._v_max), self._v_max)
+        tau_cmd = np.where(torque, np.minimum(np.maximum(value, -self._tau_max), self._tau_max), 0.0)
         n = max(1, math.ceil(dt / self.integration_dt - 1e-9))
         h = dt / n
         self.qd[locked] = 0.0
         self._integral[~speed] = 0.0
-        # The inertia matrix and the gravity feed-forward change little within one call (≤ a few
-        # ms): computed once per call, the dynamics themselves (ABA / bias forces) every substep.
-        M = self._pin.crba(self.pmodel, self.pdata, self.q)
+        # The inertia matrix and the servo gains change little within one call (a few ms): computed
+        # once per call; the dynamics themselves (ABA or bias forces) every substep.
+        M = pin.crba(self.pmodel, self.pdata, self.q)
         M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
-        g = self._gravity(self.q)
+        # PI velocity loop with gravity feed-forward; gains scale with the axis inertia M_ii
+        # (K_p = ω M_ii, K_i = ω² M_ii / 4: a critically damped double pole at ω/2).
+        kp = self.velocity_loop_gain * np.diag(M)
+        ki = 0.25 * self.velocity_loop_gain * kp
+        i_lim = self._tau_max / ki  # anti-windup: the integral part alone stays within the limit
+        speed_f = speed.astype(float)
+        if any_locked and any_free:
+            m_ff = M[np.ix_(free, free)]
+            m_lf = M[np.ix_(locked, free)]
+        tau_max, fric = self._tau_max, self.viscous_friction
+        q, qd, integral = self.q, self.qd, self._integral
+        tau = tau_cmd
         for _ in range(n):
-            self._substep(h, locked, free, speed, torque, v_cmd, tau_cmd, M, g)
+            if any_speed:
+                g = pin.computeGeneralizedGravity(self.pmodel, self.pdata, q)
+                err = (v_cmd - qd) * speed_f
+                integral = np.minimum(np.maximum(integral + h * err, -i_lim), i_lim)
+                loop = np.minimum(np.maximum(g + kp * err + ki * integral, -tau_max), tau_max)
+                tau = np.where(speed, loop, tau_cmd)
+            applied = tau - fric * qd
+            if not any_locked:
+                qdd = pin.aba(self.pmodel, self.pdata, q, qd, applied)
+            else:
+                qdd = np.zeros(N_AXES)
+                nle = pin.nonLinearEffects(self.pmodel, self.pdata, q, qd)
+                tau = tau.copy()
+                if any_free:
+                    qdd[free] = np.linalg.solve(m_ff, applied[free] - nle[free])
+                    tau[locked] = m_lf @ qdd[free] + nle[locked]
+                else:
+                    tau[locked] = nle[locked]
+            qd = qd + h * qdd
+            if any_locked:
+                qd[locked] = 0.0
+            q = q + h * qd
+            # Hard stops: clip the angle and remove the velocity into the limit.
+            if (q > self._q_max).any() or (q < self._q_min).any():
+                qd[(q >= self._q_max) & (qd > 0)] = 0.0
+                qd[(q <= self._q_min) & (qd < 0)] = 0.0
+                q = np.minimum(np.maximum(q, self._q_min), self._q_max)
+        self.q, self.qd, self.tau, self._integral = q, qd, np.array(tau, dtype=float), integral
         self.time += dt
         self._powered = servo_on.copy()
         self._brake = locked.copy()
         self._state = self._make_state()
         return self._state
-
-    def _substep(self, h: float, locked: np.ndarray, free: np.ndarray, speed: np.ndarray,
-                 torque: np.ndarray, v_cmd: np.ndarray, tau_cmd: np.ndarray, M: np.ndarray,
-                 g: np.ndarray) -> None:
-        pin = self._pin
-        q, qd = self.q, self.qd
-        tau = np.zeros(N_AXES)
-        if speed.any():
-            # PI velocity loop with gravity feed-forward; gains scale with the axis inertia M_ii
-            # (K_p = ω M_ii, K_i = ω² M_ii / 4: a critically damped double pole at ω/2).
-            m_ii = np.diag(M)
-            err = v_cmd - qd
-            self._integral[speed] += (h * err)[speed]
-            ki = 0.25 * self.velocity_loop_gain ** 2 * m_ii
-            # Anti-windup: the integral part alone never exceeds the torque limit.
-            lim = self._tau_max / np.maximum(ki, 1e-12)
-            np.clip(self._integral, -lim, lim, out=self._integral)
-            loop = g + self.velocity_loop_gain * m_ii * err + ki * self._integral
-            tau[speed] = np.clip(loop, -self._tau_max, self._tau_max)[speed]
-        tau[torque] = tau_cmd[torque]
-        applied = tau - self.viscous_friction * qd
-        if not locked.any():
-            qdd = np.array(pin.aba(self.pmodel, self.pdata, q, qd, applied))
-        else:
-            qdd = np.zeros(N_AXES)
-            nle = np.array(pin.nonLinearEffects(self.pmodel, self.pdata, q, qd))
-            if free.any():
-                qdd[free] = np.linalg.solve(M[np.ix_(free, free)], applied[free] - nle[free])
-                tau[locked] = M[np.ix_(locked, free)] @ qdd[free] + nle[locked]
-            else:
-                tau[locked] = nle[locked]
-        qd_new = qd + h * qdd
-        qd_new[locked] = 0.0
-        q_new = q + h * qd_new
-        # Hard stops: clip the angle and remove the velocity into the limit.
-        over = q_new >= self._q_max
-        under = q_new <= self._q_min
-        q_new = np.clip(q_new, self._q_min, self._q_max)
-        qd_new[over & (qd_new > 0)] = 0.0
-        qd_new[under & (qd_new < 0)] = 0.0
-        self.q, self.qd, self.tau = q_new, qd_new, tau
 
     def _make_state(self) -> ArmState:
         pos = self.q.copy()
