@@ -160,6 +160,7 @@ class Process:
         self.popen = subprocess.Popen(self.argv, stdout=self._out, stderr=self._err, stdin=subprocess.DEVNULL,
                                       env=dict(env), start_new_session=True)
         self.returncode: int | None = None
+        self._final_output: str | None = None
 
     @property
     def pid(self) -> int:
@@ -196,10 +197,13 @@ class Process:
         for f in (self._out, self._err):
             with contextlib.suppress(Exception):
                 f.close()
+        self._final_output = self.output()  # the log folder goes away with the harness
         return self.returncode
 
     def output(self) -> str:
-        """Captured stdout and stderr so far."""
+        """Captured stdout and stderr so far (kept after the harness has exited)."""
+        if self._final_output is not None:
+            return self._final_output
         text = []
         for p in (self.stdout_path, self.stderr_path):
             with contextlib.suppress(OSError), open(p, errors='replace') as f:
