@@ -1,0 +1,397 @@
+"""The driver's command logic: modes, limits and safety latches, one servo cycle at a time.
+
+:class:`Controller` turns the active command (stored by the ROS callbacks) and the last measured
+:class:`~pa10_driver.backend.ArmState` into the next :class:`~pa10_driver.backend.AxisCommand`. It has
+no thread and no clock of its own: :class:`pa10_driver.servo_loop.ServoLoop` calls
+:meth:`Controller.compute` every cycle with the time and the (clamped) cycle duration, and the node
+calls the ``command_*`` / mode / latch methods. Both sides hold the loop's lock while they do.
+
+The PA10 takes speed commands, so POSITION, TRAJECTORY and HOLD are speed commands
+``q̇_ref + K_p (q_ref − q)`` around a jerk-limited ruckig reference; VELOCITY is the commanded speed,
+acceleration-limited; EFFORT puts the commanded axes in torque mode.
+
+Safety rules (issue 4): wrong-mode commands are refused and counted; speed and torque commands are
+clamped to the limits and position targets to the limits minus ``limit_margin``; inside that
+margin a speed towards the limit is scaled down to zero at the limit, and a torque towards it is
+replaced by a stop; a stale VELOCITY/EFFORT stream (nothing for ``command_timeout``) brings the arm
+to a stop within the acceleration limits, then holds; e-stop brakes at once and stays latched until
+:meth:`reset`; a backend fault (fault text, alarm codes, 3 missed replies in a row) brakes and
+latches until :meth:`reset`.
+
+No rclpy (core module). Units: rad, rad/s, N·m, s; arrays ``(7,)`` in the order S1 … W2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+
+import numpy as np
+
+from pa10_driver import safety
+from pa10_driver.backend import N_AXES, ArmState, AxisCommand, AxisMode
+from pa10_driver.trajectory import ReferenceGenerator, Waypoint, waypoint_velocities
+
+#: The PA10 controller stops after this many cycles without a command (pa10_arcnet_protocol.md
+#: 4.1); the driver treats as many missed replies in a row as a fault.
+MISSED_REPLIES_FAULT = 3
+
+
+class Mode(enum.IntEnum):
+    """Command modes (values of ``DriverState.mode`` and ``SetMode.Request.mode``)."""
+
+    HOLD = 0
+    POSITION = 1
+    VELOCITY = 2
+    EFFORT = 3
+    TRAJECTORY = 4
+
+
+@dataclasses.dataclass
+class ControllerConfig:
+    """Tunable settings (the node's parameters of the same names).
+
+    Attributes:
+        cycle_period: Nominal servo cycle [s].
+        command_timeout: A VELOCITY/EFFORT stream older than this is stale [s].
+        limit_margin: Width of the zone before each position limit [rad].
+        position_gain: K_p of the position loop around the reference [1/s].
+        max_dt_factor: The controller integrates at most this many nominal cycles per call (a late
+            cycle never produces a jump).
+    """
+
+    cycle_period: float = 0.002
+    command_timeout: float = 0.1
+    limit_margin: float = 0.05
+    position_gain: float = 20.0
+    max_dt_factor: float = 5.0
+
+
+@dataclasses.dataclass
+class Counters:
+    """Command statistics since start (DriverState fields of the same names)."""
+
+    commands_accepted: int = 0
+    commands_rejected: int = 0
+    commands_wrong_mode: int = 0
+    commands_clamped: int = 0
+    command_timeouts: int = 0
+    last_rejection: str = ''
+
+
+class CommandRefused(ValueError):
+    """A command or request the driver refuses; ``reason`` says why."""
+
+
+class Controller:
+    """Mode state machine and per-cycle command computation.
+
+    Args:
+        model: The :class:`pa10_kinematics.Pa10Model` (limits).
+        config: :class:`ControllerConfig`.
+        enabled: Start with servo power on and brakes released.
+    """
+
+    def __init__(self, model, config: ControllerConfig | None = None, enabled: bool = False) -> None:
+        self.model = model
+        self.config = config or ControllerConfig()
+        self.q_min = np.asarray(model.q_min, dtype=float)
+        self.q_max = np.asarray(model.q_max, dtype=float)
+        self.v_max = np.asarray(model.velocity_limits, dtype=float)
+        self.a_max = np.asarray(model.acceleration_limits, dtype=float)
+        self.tau_max = np.asarray(model.effort_limits, dtype=float)
+        self.gen = ReferenceGenerator(self.v_max, self.a_max, np.asarray(model.jerk_limits, dtype=float),
+                                      self.config.cycle_period)
+        self.counters = Counters()
+        self.mode = Mode.HOLD
+        self._pending_mode: Mode | None = Mode.HOLD
+        self.enabled = bool(enabled)
+        self.estop_latched = False
+        self.fault_latched = False
+        self.fault_message = ''
+        self.command_timed_out = False
+        self.clear_alarms_requested = False
+        self._missed_in_row = 0
+        self._pos_target = np.zeros(N_AXES)
+        self._vel_target = np.zeros(N_AXES)
+        self._vel_out = np.zeros(N_AXES)
+        self._eff_target = np.zeros(N_AXES)
+        self._eff_active = np.zeros(N_AXES, dtype=bool)
+        self._last_command_time: float | None = None
+        self._stopping = False
+        self._holding = True  # speed axes follow the generator's reference
+        self._q = np.zeros(N_AXES)
+        self._qd = np.zeros(N_AXES)
+
+    # ------------------------------------------------------------------------------- requests
+    @property
+    def effective_mode(self) -> Mode:
+        """The mode in force, or the one requested for the next cycle."""
+        return self._pending_mode if self._pending_mode is not None else self.mode
+
+    @property
+    def brakes_engaged(self) -> bool:
+        """True when the next command brakes (disabled, e-stop or fault)."""
+        return not self.enabled or self.estop_latched or self.fault_latched
+
+    @property
+    def trajectory_active(self) -> bool:
+        """True while a trajectory runs."""
+        return self.mode == Mode.TRAJECTORY and self.gen.trajectory_active
+
+    def request_mode(self, mode: int) -> None:
+        """Switch mode at the next cycle, starting from a hold at the current position.
+
+        Raises:
+            CommandRefused: unknown mode, or e-stop / fault latched.
+        """
+        try:
+            m = Mode(int(mode))
+        except ValueError as exc:
+            raise CommandRefused(f'unknown mode {mode}; expected one of {[x.value for x in Mode]}') from exc
+        self._refuse_if_latched()
+        self._pending_mode = m
+
+    def enable(self) -> None:
+        """Servo power on, brakes released; hold at the current position.
+
+        Raises:
+            CommandRefused: e-stop or fault latched (call :meth:`reset` first).
+        """
+        self._refuse_if_latched()
+        if not self.enabled:
+            self.enabled = True
+            self._pending_mode = self.effective_mode
+
+    def disable(self) -> None:
+        """Brakes on, servo power off (at once)."""
+        self.enabled = False
+
+    def estop(self) -> None:
+        """Brake at once and latch until :meth:`reset` (also disables)."""
+        self.estop_latched = True
+        self.enabled = False
+
+    def reset(self) -> None:
+        """Clear the e-stop and fault latches and the backend alarms; mode HOLD, still disabled."""
+        self.estop_latched = False
+        self.fault_latched = False
+        self.fault_message = ''
+        self._missed_in_row = 0
+        self.clear_alarms_requested = True
+        self._pending_mode = Mode.HOLD
+
+    def _refuse_if_latched(self) -> None:
+        if self.estop_latched:
+            raise CommandRefused('e-stop latched; call reset')
+        if self.fault_latched:
+            raise CommandRefused(f'backend fault latched ({self.fault_message}); call reset')
+
+    # ------------------------------------------------------------------------------- commands
+    def refuse(self, reason: str) -> None:
+        """Count a malformed command (the node validates messages and calls this on failure)."""
+        self.counters.commands_rejected += 1
+        self.counters.last_rejection = reason
+
+    def _accept(self, mode: Mode, what: str) -> None:
+        if self.effective_mode != mode:
+            self.counters.commands_wrong_mode += 1
+            self.counters.last_rejection = f'{what} command refused in mode {self.effective_mode.name}'
+            raise CommandRefused(self.counters.last_rejection)
+        if self.brakes_engaged:
+            reason = 'e-stop latched' if self.estop_latched else ('fault latched' if self.fault_latched else 'disabled')
+            self.refuse(f'{what} command refused: {reason}')
+            raise CommandRefused(self.counters.last_rejection)
+
+    def _count(self, clamped: bool) -> None:
+        self.counters.commands_accepted += 1
+        if clamped:
+            self.counters.commands_clamped += 1
+
+    def command_position(self, idx: np.ndarray, q: np.ndarray) -> None:
+        """Position targets [rad] for the axes ``idx`` (POSITION mode), clamped to the margin.
+
+        Raises:
+            CommandRefused: wrong mode, or brakes engaged (counted).
+        """
+        self._accept(Mode.POSITION, 'position')
+        target = self._pos_target.copy()
+        target[idx] = q
+        target, clamped = safety.clamp_positions(target, self.q_min, self.q_max, self.config.limit_margin)
+        self._pos_target = target
+        self.gen.set_target(target)
+        self._count(clamped)
+
+    def command_velocity(self, idx: np.ndarray, v: np.ndarray, now: float) -> None:
+        """Joint speeds [rad/s] for the axes ``idx`` (VELOCITY mode), clamped to the limits.
+
+        Raises:
+            CommandRefused: wrong mode, or brakes engaged (counted).
+        """
+        self._accept(Mode.VELOCITY, 'velocity')
+        v, clamped = safety.clamp(np.asarray(v, dtype=float), self.v_max[idx])
+        self._vel_target[idx] = v
+        self._fresh_stream(now)
+        self._count(clamped)
+
+    def command_effort(self, idx: np.ndarray, tau: np.ndarray, now: float) -> None:
+        """Joint torques [N·m] for the axes ``idx`` (EFFORT mode), clamped to the limits.
+
+        Axes never named since the mode switch keep holding their position in speed mode.
+
+        Raises:
+            CommandRefused: wrong mode, or brakes engaged (counted).
+        """
+        self._accept(Mode.EFFORT, 'effort')
+        tau, clamped = safety.clamp(np.asarray(tau, dtype=float), self.tau_max[idx])
+        self._eff_target[idx] = tau
+        self._eff_active[idx] = True
+        self._fresh_stream(now)
+        self._count(clamped)
+
+    def command_trajectory(self, idx: np.ndarray, times: np.ndarray, positions: np.ndarray,
+                           velocities: np.ndarray | None) -> None:
+        """Follow a trajectory (TRAJECTORY mode), replacing a running one smoothly.
+
+        Args:
+            idx: ``(k,)`` axes named by the trajectory; the others keep their current target.
+            times: ``(n,)`` time from start of each point [s], non-decreasing, ≥ 0.
+            positions: ``(n, k)`` [rad] (clamped to the limits minus the margin).
+            velocities: ``(n, k)`` [rad/s], or ``None`` to derive them (zero at the last point).
+                An empty trajectory (n = 0) stops and holds.
+
+        Raises:
+            CommandRefused: wrong mode, brakes engaged, or times not increasing (counted).
+        """
+        self._accept(Mode.TRAJECTORY, 'trajectory')
+        n = len(times)
+        if n == 0:
+            self.gen.set_target(self.gen.q)
+            self._count(False)
+            return
+        if np.any(np.diff(times) < 0) or times[0] < 0:
+            self.refuse('trajectory refused: time_from_start must be non-decreasing and >= 0')
+            raise CommandRefused(self.counters.last_rejection)
+        full = np.tile(self.gen.target, (n, 1))
+        full[:, idx] = positions
+        full, clamped = safety.clamp_positions(full, self.q_min, self.q_max, self.config.limit_margin)
+        if velocities is None:
+            vel = waypoint_velocities(np.asarray(times, dtype=float), full, self.v_max)
+        else:
+            vel = np.zeros_like(full)
+            vel[:, idx] = velocities
+            vel, c2 = safety.clamp(vel, self.v_max)
+            clamped = clamped or c2
+        vel[-1] = 0.0
+        self.gen.set_waypoints([Waypoint(full[k], vel[k], float(times[k])) for k in range(n)])
+        self._count(clamped)
+
+    def _fresh_stream(self, now: float) -> None:
+        self._last_command_time = now
+        self._holding = False
+        if self._stopping:
+            self._stopping = False
+            self.command_timed_out = False  # the speed ramp continues from where the stop was
+            if self.mode == Mode.EFFORT:
+                self.gen.reset(self._q)  # axes not in torque mode hold where they are now
+
+    # ------------------------------------------------------------------------------- the cycle
+    def compute(self, state: ArmState, now: float, dt: float) -> AxisCommand:
+        """Return the command for the next cycle.
+
+        Args:
+            state: The last measured state.
+            now: Monotonic time [s] (same clock as the ``now`` of the command calls).
+            dt: Time since the previous call [s] (clamped here to ``max_dt_factor`` cycles).
+        """
+        cfg = self.config
+        dt = min(max(float(dt), 0.0), cfg.max_dt_factor * cfg.cycle_period)
+        q = np.asarray(state.position, dtype=float)
+        qd = np.asarray(state.velocity, dtype=float)
+        self._q, self._qd = q, qd
+        self._check_fault(state)
+        if self.brakes_engaged:
+            self._restart_from(q, np.zeros(N_AXES))
+            if self._pending_mode is None:
+                self._pending_mode = self.mode
+            cmd = AxisCommand.hold(brakes=True)
+            cmd.servo_on[:] = self.enabled or self.estop_latched or self.fault_latched
+            return cmd
+        if self._pending_mode is not None:
+            self.mode = self._pending_mode
+            self._pending_mode = None
+            self._restart_from(q, qd)
+        mode_arr = np.full(N_AXES, AxisMode.SPEED, dtype=int)
+        value = np.zeros(N_AXES)
+        if self.mode in (Mode.VELOCITY, Mode.EFFORT):
+            self._check_timeout(now, qd)
+        if self._stopping:
+            self._vel_out = safety.ramp_towards(self._vel_out, np.zeros(N_AXES), self.a_max, dt)
+            v = self._vel_out
+            if not np.any(v):
+                self._stopping = False
+                self._holding = True
+                self.gen.reset(q)
+        elif self.mode == Mode.VELOCITY and not self._holding:
+            self._vel_out = safety.ramp_towards(self._vel_out, self._vel_target, self.a_max, dt)
+            v = self._vel_out
+        else:
+            q_ref, qd_ref = self.gen.step(dt)
+            v = qd_ref + cfg.position_gain * (q_ref - q)
+            if self.mode == Mode.EFFORT and not self._holding:
+                torque = self._eff_active
+                into = safety.torque_pushes_into_limit(self._eff_target, qd, q, self.q_min, self.q_max,
+                                                       cfg.limit_margin)
+                torque = torque & ~into
+                mode_arr[torque] = AxisMode.TORQUE
+                value[torque] = self._eff_target[torque]
+                v = np.where(into, 0.0, v)
+        v, _ = safety.clamp(v, self.v_max)
+        v, _ = safety.limit_speed_near_limits(v, q, self.q_min, self.q_max, self.v_max, cfg.limit_margin)
+        speed = mode_arr == AxisMode.SPEED
+        value[speed] = v[speed]
+        return AxisCommand(mode=mode_arr, value=value, servo_on=np.ones(N_AXES, dtype=bool),
+                           brake_on=np.zeros(N_AXES, dtype=bool))
+
+    def _restart_from(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Begin the (new) mode with a hold at ``q``, decelerating from ``qd`` jerk-limited."""
+        hold = np.clip(q, self.q_min, self.q_max)
+        self.gen.reset(hold, qd)
+        if np.any(qd):
+            self.gen.set_target(hold)
+        self._pos_target = hold.copy()
+        self._vel_target = np.zeros(N_AXES)
+        self._vel_out = np.zeros(N_AXES)
+        self._eff_target = np.zeros(N_AXES)
+        self._eff_active = np.zeros(N_AXES, dtype=bool)
+        self._last_command_time = None
+        self._stopping = False
+        self._holding = True
+        self.command_timed_out = False
+
+    def _check_timeout(self, now: float, qd: np.ndarray) -> None:
+        if self._stopping or self._holding or self._last_command_time is None:
+            return
+        if now - self._last_command_time > self.config.command_timeout:
+            self._stopping = True
+            self.command_timed_out = True
+            self.counters.command_timeouts += 1
+            if self.mode == Mode.EFFORT:
+                self._vel_out = np.clip(qd, -self.v_max, self.v_max)
+            self._eff_active[:] = False
+
+    def _check_fault(self, state: ArmState) -> None:
+        self._missed_in_row = self._missed_in_row + 1 if state.missed else 0
+        reason = ''
+        if state.fault:
+            reason = state.fault
+        elif np.any(np.asarray(state.alarm_codes) != 0):
+            codes = {int(i): int(c) for i, c in enumerate(state.alarm_codes) if c}
+            reason = f'servo alarm codes {codes}'
+        elif state.comm_alarm_code:
+            reason = f'communication alarm code {state.comm_alarm_code}'
+        elif self._missed_in_row >= MISSED_REPLIES_FAULT:
+            reason = f'{self._missed_in_row} missed replies in a row'
+        if reason and not self.fault_latched:
+            self.fault_latched = True
+            self.fault_message = reason

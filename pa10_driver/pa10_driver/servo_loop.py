@@ -1,0 +1,250 @@
+"""The 2 ms servo loop: its own thread, absolute-deadline scheduling, cycle statistics.
+
+Every cycle the loop (1) takes the loop lock and asks the :class:`~pa10_driver.controller.Controller`
+for the next command from the last measured state, (2) calls :meth:`Backend.exchange` with it and
+the real time since the previous cycle, (3) publishes an immutable :class:`LoopSnapshot` that the
+node's publisher timer reads without blocking the loop. The ROS callbacks never compute: they call
+:meth:`ServoLoop.locked` and store into the controller.
+
+Scheduling: deadlines ``t0 + k·period`` on ``time.monotonic_ns``; the thread sleeps to the next
+deadline. A period longer than 2× nominal is late; it misses ``floor(period / nominal) − 1``
+command slots. Consecutive late periods add up to a run of misses (the PA10 brakes after 3 in a
+row); the longest run is kept. After a long stall the schedule restarts from now instead of firing a
+burst of catch-up cycles. No rclpy (core module).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import gc
+import math
+import threading
+import time
+from collections.abc import Iterator
+
+import numpy as np
+
+from pa10_driver.backend import ArmState, AxisCommand, Backend
+from pa10_driver.controller import Controller
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopStats:
+    """Servo-loop statistics (periods over the last ``window`` cycles, counters since start).
+
+    Attributes:
+        cycles: Cycles run.
+        missed_cycles: Command slots missed (see the module docstring).
+        late_cycles: Periods longer than 2× nominal.
+        max_consecutive_missed: Longest run of missed slots.
+        period_target: Nominal period [s].
+        period_mean, period_median, period_p99, period_max: Period statistics [s] (max since start).
+        compute_mean, compute_max: Time from wake-up to the end of the exchange [s].
+    """
+
+    cycles: int = 0
+    missed_cycles: int = 0
+    late_cycles: int = 0
+    max_consecutive_missed: int = 0
+    period_target: float = 0.0
+    period_mean: float = 0.0
+    period_median: float = 0.0
+    period_p99: float = 0.0
+    period_max: float = 0.0
+    compute_mean: float = 0.0
+    compute_max: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopSnapshot:
+    """What the loop hands to the publishers after a cycle.
+
+    Attributes:
+        state: The measured :class:`ArmState`.
+        command: The command sent in that cycle.
+        cycle: Cycle number.
+        wall_time_ns: ``time.time_ns()`` when the state was measured (for message stamps).
+    """
+
+    state: ArmState
+    command: AxisCommand
+    cycle: int
+    wall_time_ns: int
+
+
+class ServoLoop:
+    """Runs ``controller`` against ``backend`` every ``period`` seconds on a dedicated thread.
+
+    Args:
+        backend: The arm.
+        controller: The command logic (its methods are called with :meth:`locked` held).
+        period: Nominal cycle [s].
+        stats_window: Number of recent periods kept for the median/p99.
+        freeze_gc: ``gc.freeze()`` the start-up objects before the loop starts, so collections
+            walk fewer objects (the collector stays enabled: rclpy allocates cycles).
+    """
+
+    def __init__(self, backend: Backend, controller: Controller, period: float = 0.002,
+                 stats_window: int = 30000, freeze_gc: bool = True) -> None:
+        if not (period > 0 and math.isfinite(period)):
+            raise ValueError(f'period must be > 0, got {period!r}')
+        self.backend = backend
+        self.controller = controller
+        self.period = float(period)
+        self.freeze_gc = freeze_gc
+        self._period_ns = int(round(self.period * 1e9))
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._periods = np.zeros(int(stats_window))
+        self._computes = np.zeros(int(stats_window))
+        self._n = 0
+        self._missed = 0
+        self._late = 0
+        self._run = 0
+        self._max_run = 0
+        self._max_period = 0.0
+        self._max_compute = 0.0
+        self._snapshot: LoopSnapshot | None = None
+        self._state: ArmState | None = None
+        self.error = ''
+
+    # ------------------------------------------------------------------------------- lifecycle
+    def start(self) -> LoopSnapshot:
+        """Open the backend, publish the initial snapshot and start the thread.
+
+        Raises:
+            BackendError: the backend cannot open.
+        """
+        state = self.backend.open()
+        self._state = state
+        cmd = AxisCommand.hold(brakes=True)
+        self._snapshot = LoopSnapshot(state, cmd, 0, time.time_ns())
+        if self.freeze_gc:
+            gc.collect()
+            gc.freeze()
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run_loop, name='pa10-servo-loop', daemon=True)
+        self._thread.start()
+        return self._snapshot
+
+    def stop(self, timeout: float = 2.0) -> None:
+        """Stop the thread, then brake and close the backend (safe to call twice)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+        with contextlib.suppress(Exception):
+            self.backend.close()
+
+    @property
+    def running(self) -> bool:
+        """True while the loop thread runs."""
+        return self._thread is not None and self._thread.is_alive()
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[Controller]:
+        """Hold the loop lock and yield the controller (for the node's callbacks)."""
+        with self._lock:
+            yield self.controller
+
+    # ------------------------------------------------------------------------------- the loop
+    def _run_loop(self) -> None:
+        period_ns = self._period_ns
+        next_deadline = time.monotonic_ns()
+        last = next_deadline
+        first = True
+        while not self._stop.is_set():
+            now = time.monotonic_ns()
+            dt = self.period if first else (now - last) * 1e-9
+            last = now
+            if not first:
+                self._record_period(dt)
+            first = False
+            self.step(dt, now)
+            self._computes[(self._n - 1) % len(self._computes)] = comp = (time.monotonic_ns() - now) * 1e-9
+            self._max_compute = max(self._max_compute, comp)
+            next_deadline += period_ns
+            now2 = time.monotonic_ns()
+            if now2 - next_deadline > period_ns:
+                next_deadline = now2  # a stall: restart the schedule instead of a catch-up burst
+            delay = next_deadline - now2
+            if delay > 0:
+                time.sleep(delay * 1e-9)
+
+    def step(self, dt: float, now_ns: int | None = None) -> LoopSnapshot:
+        """Run one cycle (the thread calls this; tests may call it directly without the thread).
+
+        Args:
+            dt: Time since the previous cycle [s] (the backend integrates it; the controller clamps it).
+            now_ns: ``time.monotonic_ns()`` of the cycle (default now).
+        """
+        now_ns = time.monotonic_ns() if now_ns is None else now_ns
+        assert self._state is not None, 'start() (or open_for_test()) first'
+        with self._lock:
+            cmd = self.controller.compute(self._state, now_ns * 1e-9, dt)
+            clear = self.controller.clear_alarms_requested
+            self.controller.clear_alarms_requested = False
+        if clear:
+            with contextlib.suppress(Exception):
+                self.backend.clear_alarms()
+        # The backend integrates the real time (bounded, so a long stall cannot stall the loop).
+        backend_dt = min(dt, 50 * self.period)
+        try:
+            state = self.backend.exchange(cmd, backend_dt)
+        except Exception as exc:  # noqa: BLE001 - a backend must not raise; if it does, brake
+            prev = self._state
+            state = dataclasses.replace(prev, fault=f'backend raised {type(exc).__name__}: {exc}', missed=True)
+            self.error = state.fault
+        self._state = state
+        self._n += 1
+        snap = LoopSnapshot(state, cmd, self._n, time.time_ns())
+        self._snapshot = snap  # one reference assignment: readers never see a half-written snapshot
+        return snap
+
+    def open_for_test(self) -> None:
+        """Open the backend without starting the thread (unit tests drive :meth:`step`)."""
+        self._state = self.backend.open()
+        self._snapshot = LoopSnapshot(self._state, AxisCommand.hold(), 0, time.time_ns())
+
+    def _record_period(self, p: float) -> None:
+        i = self._n % len(self._periods)
+        self._periods[i] = p
+        self._max_period = max(self._max_period, p)
+        if p > 2.0 * self.period:
+            self._late += 1
+            slots = int(p / self.period) - 1
+            self._missed += slots
+            self._run += slots
+            self._max_run = max(self._max_run, self._run)
+        else:
+            self._run = 0
+
+    # ------------------------------------------------------------------------------- reading
+    @property
+    def snapshot(self) -> LoopSnapshot | None:
+        """The latest :class:`LoopSnapshot` (never blocks)."""
+        return self._snapshot
+
+    def stats(self) -> LoopStats:
+        """Current :class:`LoopStats` (copies the window; call at ≤ a few Hz)."""
+        n = min(self._n, len(self._periods))
+        periods = self._periods[:n].copy() if self._n <= len(self._periods) else self._periods.copy()
+        periods = periods[periods > 0]
+        computes = self._computes[:n].copy()
+        if periods.size == 0:
+            return LoopStats(cycles=self._n, period_target=self.period)
+        return LoopStats(
+            cycles=self._n,
+            missed_cycles=self._missed,
+            late_cycles=self._late,
+            max_consecutive_missed=self._max_run,
+            period_target=self.period,
+            period_mean=float(periods.mean()),
+            period_median=float(np.median(periods)),
+            period_p99=float(np.percentile(periods, 99)),
+            period_max=float(self._max_period),
+            compute_mean=float(computes.mean()) if computes.size else 0.0,
+            compute_max=float(self._max_compute),
+        )

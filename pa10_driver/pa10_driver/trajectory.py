@@ -1,0 +1,167 @@
+"""Jerk-limited joint references with ruckig (state-to-state targets only; no cloud, no Pro API).
+
+:class:`ReferenceGenerator` keeps a reference state ``(q_ref, qd_ref, qdd_ref)`` and moves it, one
+servo cycle at a time, towards a position target (POSITION and HOLD modes) or along a list of
+waypoints (TRAJECTORY mode), within the model's velocity, acceleration and jerk limits. A new
+target or a new trajectory starts from the current reference state, so replacing a running
+motion is smooth (continuous position, velocity and acceleration).
+
+No rclpy (core module). Units: rad, rad/s, rad/s², rad/s³, s. Shapes ``(7,)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from ruckig import InputParameter, OutputParameter, Result, Ruckig
+
+
+@dataclasses.dataclass
+class Waypoint:
+    """One trajectory point.
+
+    Attributes:
+        position: ``(7,)`` [rad].
+        velocity: ``(7,)`` [rad/s] at the point (zeros at the last point).
+        time: Time from the trajectory start [s] (the segment takes at least until then).
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    time: float
+
+
+def waypoint_velocities(times: np.ndarray, positions: np.ndarray, v_max: np.ndarray) -> np.ndarray:
+    """Velocities at waypoints where the trajectory gives none: central differences, zero at the end.
+
+    Args:
+        times: ``(n,)`` [s], increasing.
+        positions: ``(n, 7)`` [rad].
+        v_max: ``(7,)`` velocity limits [rad/s] (the result is clipped to them).
+
+    Returns:
+        ``(n, 7)`` [rad/s].
+    """
+    n = len(times)
+    v = np.zeros_like(positions)
+    for k in range(n - 1):
+        t_prev, p_prev = (times[k - 1], positions[k - 1]) if k > 0 else (None, None)
+        t_next, p_next = times[k + 1], positions[k + 1]
+        if t_prev is None:
+            continue  # the first point takes the current state, not a target velocity
+        dt = t_next - t_prev
+        if dt > 0:
+            # Zero velocity where the path turns back (keeps the position between the points).
+            d1, d2 = positions[k] - p_prev, p_next - positions[k]
+            vk = (p_next - p_prev) / dt
+            vk[d1 * d2 <= 0] = 0.0
+            v[k] = vk
+    return np.clip(v, -v_max, v_max)
+
+
+class ReferenceGenerator:
+    """Online jerk-limited reference for 7 joints.
+
+    Args:
+        v_max, a_max, j_max: ``(7,)`` velocity, acceleration and jerk limits [rad/s, rad/s², rad/s³].
+        period: Nominal servo cycle [s].
+    """
+
+    def __init__(self, v_max: np.ndarray, a_max: np.ndarray, j_max: np.ndarray, period: float) -> None:
+        self.n = len(v_max)
+        self.period = float(period)
+        self._otg = Ruckig(self.n, self.period)
+        self._inp = InputParameter(self.n)
+        self._out = OutputParameter(self.n)
+        self._inp.max_velocity = list(map(float, v_max))
+        self._inp.max_acceleration = list(map(float, a_max))
+        self._inp.max_jerk = list(map(float, j_max))
+        self.v_max = np.asarray(v_max, dtype=float)
+        self.q = np.zeros(self.n)
+        self.qd = np.zeros(self.n)
+        self.qdd = np.zeros(self.n)
+        self._waypoints: list[Waypoint] = []
+        self._segment_start = 0.0
+        self._elapsed = 0.0
+        self.active = False
+        self.error = ''
+
+    def reset(self, q: np.ndarray, qd: np.ndarray | None = None) -> None:
+        """Set the reference state to ``q`` (and ``qd``, default 0), acceleration 0, and stop."""
+        self.q = np.array(q, dtype=float)
+        self.qd = np.zeros(self.n) if qd is None else np.clip(np.asarray(qd, dtype=float), -self.v_max, self.v_max)
+        self.qdd = np.zeros(self.n)
+        self._waypoints = []
+        self.active = False
+        self._set_target(self.q if qd is None else self.q, np.zeros(self.n), 0.0)
+
+    def _set_target(self, q: np.ndarray, qd: np.ndarray, min_duration: float) -> None:
+        inp = self._inp
+        inp.current_position = self.q.tolist()
+        inp.current_velocity = self.qd.tolist()
+        inp.current_acceleration = self.qdd.tolist()
+        inp.target_position = np.asarray(q, dtype=float).tolist()
+        inp.target_velocity = np.asarray(qd, dtype=float).tolist()
+        inp.target_acceleration = [0.0] * self.n
+        inp.minimum_duration = float(min_duration) if min_duration > 0 else None
+
+    def set_target(self, q: np.ndarray) -> None:
+        """Move to the position target ``q`` ``(7,)`` [rad] and stop there (from the current reference)."""
+        self._waypoints = []
+        self._set_target(q, np.zeros(self.n), 0.0)
+        self.active = True
+
+    def set_waypoints(self, waypoints: list[Waypoint]) -> None:
+        """Follow ``waypoints`` in order (replacing any running motion smoothly)."""
+        self._waypoints = list(waypoints)
+        self._elapsed = 0.0
+        self._segment_start = 0.0
+        self.active = bool(self._waypoints)
+        if self._waypoints:
+            self._next_waypoint()
+
+    def _next_waypoint(self) -> None:
+        wp = self._waypoints.pop(0)
+        self._set_target(wp.position, wp.velocity, wp.time - self._elapsed)
+
+    @property
+    def trajectory_active(self) -> bool:
+        """True while waypoints remain or the last segment runs."""
+        return self.active
+
+    @property
+    def target(self) -> np.ndarray:
+        """The current segment's target position ``(7,)`` [rad]."""
+        return np.asarray(self._inp.target_position, dtype=float)
+
+    def step(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Advance the reference by ``dt`` [s]; return ``(q_ref, qd_ref)``."""
+        if not self.active:
+            return self.q, np.zeros(self.n)
+        self._otg.delta_time = float(dt)
+        res = self._otg.update(self._inp, self._out)
+        if res not in (Result.Working, Result.Finished):
+            # Infeasible target (should not happen with clipped inputs): stop where we are.
+            self.error = f'ruckig: {res}'
+            self._waypoints = []
+            self._set_target(self.q, np.zeros(self.n), 0.0)
+            res = self._otg.update(self._inp, self._out)
+            if res not in (Result.Working, Result.Finished):
+                self.active = False
+                self.qd = np.zeros(self.n)
+                return self.q, self.qd
+        out = self._out
+        self.q = np.array(out.new_position)
+        self.qd = np.array(out.new_velocity)
+        self.qdd = np.array(out.new_acceleration)
+        out.pass_to_input(self._inp)
+        self._elapsed += dt
+        if res == Result.Finished:
+            if self._waypoints:
+                self._next_waypoint()
+            else:
+                self.active = False
+                self.qd = np.zeros(self.n)
+                self.qdd = np.zeros(self.n)
+        return self.q, self.qd
