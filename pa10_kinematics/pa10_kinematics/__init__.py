@@ -8,7 +8,18 @@ core.
 Frames: ``pa10_base_link`` (floor mount, z up) and ``pa10_flange``. Units: m, rad, s.
 """
 
-from pa10_kinematics.errors import InputError, ModelError, Pa10Error, SingularityError
+from pa10_kinematics.errors import IKCode, IKError, InputError, ModelError, Pa10Error, SingularityError
+from pa10_kinematics.ik import (
+    IKSolution,
+    feasible_arm_angles,
+    ik,
+    ik_all,
+    ik_nearest,
+    limit_margin,
+    max_margin_arm_angle,
+    wrap_to_limits,
+)
+from pa10_kinematics.ik_batch import IKBatchResult, ik_batch, ik_batch_all, ik_path
 from pa10_kinematics.kinematics import (
     arm_angle,
     configuration_from_index,
@@ -38,4 +49,7 @@ __all__ = [
     'configuration_index', 'default_model', 'fk', 'fk_tool', 'frames', 'global_configuration',
     'jacobian', 'load_dynamic_parameters', 'load_model', 'manipulability', 'rotation_error',
     'wrist_centre',
+    # analytic IK (ik.py, ik_batch.py)
+    'IKBatchResult', 'IKCode', 'IKError', 'IKSolution', 'feasible_arm_angles', 'ik', 'ik_all', 'ik_batch',
+    'ik_batch_all', 'ik_nearest', 'ik_path', 'limit_margin', 'max_margin_arm_angle', 'wrap_to_limits',
 ]

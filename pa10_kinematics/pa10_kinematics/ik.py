@@ -51,7 +51,9 @@ __all__ = [
 TWO_PI = 2.0 * math.pi
 
 #: |sin q4| below which the elbow is stretched or folded: ψ has no effect, q3 indeterminate [-].
-ELBOW_TOL = 1e-9
+#: (sin q4 comes from cos q4 = f(|p_w|²), so a pose's round-off alone makes it ~1e-8 at the stretched
+#: pose; below 1e-7 the round trip could no longer be held to 1e-9.)
+ELBOW_TOL = 1e-7
 #: Horizontal distance of the wrist centre from the S1 axis below which the ψ reference is undefined [m].
 SHOULDER_TOL = 1e-9
 #: Horizontal distance of the elbow from the S1 axis (relative to d_se) below which only q1 + q3 is
@@ -191,7 +193,7 @@ def _geometry(P: tuple[float, ...], K: _K) -> _Geo:
                       f'[{abs(K.d_se - K.d_ew):.6g}, {K.d_se + K.d_ew:.6g}] m',
                       data={'distance': d, 'reach': (abs(K.d_se - K.d_ew), K.d_se + K.d_ew)})
     c4 = 1.0 if c4 > 1.0 else (-1.0 if c4 < -1.0 else c4)
-    s4r = math.sqrt(1.0 - c4 * c4)
+    s4r = math.sqrt((1.0 - c4) * (1.0 + c4))
     if s4r < ELBOW_TOL:
         raise IKError(IKCode.SINGULAR, f'elbow {"stretched" if c4 > 0 else "folded"} (sin q4 = {s4r:.3g}): '
                       'the arm angle has no effect and q3 is indeterminate', kind='elbow')
