@@ -13,6 +13,8 @@ pa10_model.md section 4, written as Shimizu et al. 2008 do), and on top of that:
 * :func:`max_margin_arm_angle` -- the ψ that maximises the smallest normalised distance to the limits;
 * :func:`ik_nearest` -- the solution nearest a seed configuration over arm angle, configuration and
   2π representatives (for continuity along a path);
+* :func:`solve_ik` -- one request with the semantics of ``SolveIK.srv`` (arm-angle mode, configuration
+  or "any", seed), the core of the ``ik_service`` node;
 * :func:`limit_margin`, :func:`wrap_to_limits`.
 
 How ψ enters. With ``u(ψ)`` the unit vector shoulder→elbow, obtained by rotating the reference elbow
@@ -43,9 +45,9 @@ from pa10_kinematics.errors import IKCode, IKError, SingularityError
 from pa10_kinematics.model import N_JOINTS, Pa10Model, default_model
 
 __all__ = [
-    'ELBOW_AXIS_TOL', 'ELBOW_TOL', 'SHOULDER_TOL', 'WRIST_TOL', 'ALL_CONFIGURATIONS', 'IKSolution',
-    'feasible_arm_angles', 'ik', 'ik_all', 'ik_nearest', 'limit_margin', 'max_margin_arm_angle',
-    'wrap_to_limits',
+    'ALL_CONFIGURATIONS', 'ARM_ANGLE_MODES', 'ELBOW_AXIS_TOL', 'ELBOW_TOL', 'FIXED', 'IKRequestResult',
+    'IKSolution', 'MAX_LIMIT_MARGIN', 'NEAREST_TO_SEED', 'SHOULDER_TOL', 'WRIST_TOL', 'feasible_arm_angles',
+    'ik', 'ik_all', 'ik_nearest', 'limit_margin', 'max_margin_arm_angle', 'solve_ik', 'wrap_to_limits',
 ]
 
 TWO_PI = 2.0 * math.pi
@@ -708,3 +710,110 @@ def wrap_to_limits(q: object, seed: object = None, model: Pa10Model | None = Non
     assert s is not None
     principal = [math.remainder(v, TWO_PI) for v in s]
     return np.array(_wrap(principal, _seed(seed), K))
+
+
+# --- one request, as the SolveIK service states it -----------------------------------------------
+
+#: Arm-angle modes, equal to the SolveIK.srv constants.
+FIXED, NEAREST_TO_SEED, MAX_LIMIT_MARGIN = 0, 1, 2
+ARM_ANGLE_MODES = {FIXED: 'FIXED', NEAREST_TO_SEED: 'NEAREST_TO_SEED', MAX_LIMIT_MARGIN: 'MAX_LIMIT_MARGIN'}
+
+
+@dataclasses.dataclass(frozen=True)
+class IKRequestResult:
+    """Answer to :func:`solve_ik`.
+
+    Attributes:
+        solution: The chosen configuration's solution (``q`` within limits).
+        feasible: Feasible arm-angle intervals of the chosen configuration [rad].
+        margin: :func:`limit_margin` of the solution.
+    """
+
+    solution: IKSolution
+    feasible: list[tuple[float, float]]
+    margin: float
+
+
+def solve_ik(T: object, mode: int = FIXED, psi: float = 0.0, configuration: int = -1, seed: object = None,
+             model: Pa10Model | None = None) -> IKRequestResult:
+    """Solve one IK request with the semantics of ``pa10_msgs_py/srv/SolveIK`` (ROS-free).
+
+    Args:
+        T: ``(4, 4)`` flange pose in ``pa10_base_link``.
+        mode: ``FIXED`` (use ``psi``), ``NEAREST_TO_SEED`` (the seed's arm angle, moved into the
+            configuration's feasible set; needs a seed) or ``MAX_LIMIT_MARGIN``
+            (:func:`max_margin_arm_angle`).
+        psi: Arm angle for ``FIXED`` [rad].
+        configuration: 0..7 (SolveIK index), or -1 for every configuration: then the solution
+            nearest the seed (nearest zero without a seed; with ``MAX_LIMIT_MARGIN`` and no seed, the
+            one of largest margin).
+        seed: ``(7,)`` joint angles [rad] or ``None``.
+        model: Robot model; default ``pa10_7c``.
+
+    Returns:
+        :class:`IKRequestResult`.
+
+    Raises:
+        IKError: ``INVALID_INPUT`` for an unknown mode, a configuration outside -1..7, a bad
+            seed/pose/psi, or ``NEAREST_TO_SEED`` without a seed; otherwise the failure of the
+            requested configuration (or, for -1, ``JOINT_LIMITS`` when any configuration had a
+            solution outside the limits, else the common failure).
+    """
+    from pa10_kinematics.kinematics import arm_angle
+
+    K = _consts(model)
+    if mode not in ARM_ANGLE_MODES:
+        raise IKError(IKCode.INVALID_INPUT, f'unknown arm_angle_mode {mode!r}; expected one of '
+                      + ', '.join(f'{k} ({v})' for k, v in ARM_ANGLE_MODES.items()))
+    if not isinstance(configuration, (int, np.integer)) or not -1 <= configuration <= 7:
+        raise IKError(IKCode.INVALID_INPUT, f'configuration must be -1 (any) or 0..7, got {configuration!r}')
+    P = _pose(T)
+    ref = _seed(seed)
+    if mode == FIXED:
+        psi = _psi(psi)
+    if mode == NEAREST_TO_SEED and ref is None:
+        raise IKError(IKCode.INVALID_INPUT, 'arm_angle_mode NEAREST_TO_SEED needs a seed of 7 joint values')
+    G = _geometry(P, K)
+    gcs = ALL_CONFIGURATIONS if configuration == -1 else (ALL_CONFIGURATIONS[configuration],)
+    seed_psi: float | None = None
+    if mode == NEAREST_TO_SEED:
+        try:
+            seed_psi = arm_angle(np.array(ref), K.model)
+        except SingularityError:
+            seed_psi = None  # the seed has no arm angle: fall back to the largest margin
+    target = ref if ref is not None else (0.0,) * N_JOINTS
+    best: tuple[float, IKSolution, list[tuple[float, float]], float] | None = None
+    errors: list[IKError] = []
+    for g in gcs:
+        try:
+            iv = _intervals(G, g, K)
+            if mode == FIXED:
+                p = psi
+            elif not iv:
+                raise IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the joint limits')
+            elif seed_psi is not None:
+                p = _clip_into(seed_psi, iv)
+            else:
+                p = _best_psi(G, g, K)[0]
+            q = _solve(G, p, g, ref, K, True)
+        except IKError as e:
+            errors.append(e)
+            continue
+        margin = _margin_q(q, K)
+        if mode == MAX_LIMIT_MARGIN and ref is None:
+            score = -margin
+        else:
+            score = math.fsum((a - b) ** 2 for a, b in zip(q, target))
+        if best is None or score < best[0]:
+            best = (score, IKSolution(g, ALL_CONFIGURATIONS.index(g), p, np.array(q)), iv, margin)
+    if best is None:
+        if len(errors) == 1:
+            raise errors[0]
+        limits = [e for e in errors if e.code == IKCode.JOINT_LIMITS]
+        if limits:
+            raise IKError(IKCode.JOINT_LIMITS, f'no configuration is within the joint limits '
+                          f'({len(limits)} of 8 fail on limits; e.g. {limits[0].message})',
+                          joints=limits[0].joints, data=limits[0].data)
+        raise IKError(errors[0].code, f'no configuration has a solution (e.g. {errors[0].message})',
+                      kind=errors[0].kind, data=errors[0].data)
+    return IKRequestResult(best[1], best[2], best[3])
