@@ -173,3 +173,26 @@ def test_model_preset_length_override_and_tool_offset_parameters():
         # the default model would give another answer for the same target
         r0 = ros.call(cli, request(fk(Q0), psi=arm_angle(Q0), configuration=configuration_index(gc), seed=Q0))
         assert not r0.success or np.abs(np.array(r0.positions) - Q0).max() > 1e-3
+
+
+def test_parameter_surface_matches_the_schema():
+    """In-process: every schema row is declared with its default, range and read-only flag."""
+    from rclpy.parameter import Parameter
+
+    from pa10_kinematics.nodes.ik_service import SCHEMA, IKServiceNode
+
+    with RosHarness() as ros:
+        node = ros.add_node(IKServiceNode(parameter_overrides=[Parameter('near_wrist_threshold', value=0.2)],
+                                          **ros.node_kwargs()))
+        for p in SCHEMA:
+            assert node.has_parameter(p.name), p.name
+            d = node.describe_parameter(p.name)
+            assert d.read_only == p.read_only, p.name
+            if p.name != 'near_wrist_threshold':
+                v = node.get_parameter(p.name).value
+                assert (list(v) if isinstance(p.default, list) else v) == p.default, p.name
+        assert node.get_parameter('near_wrist_threshold').value == 0.2
+        assert not node.set_parameters([Parameter('model_preset', value='pa10_choreonoid')])[0].successful
+        assert not node.set_parameters([Parameter('near_elbow_threshold', value=5.0)])[0].successful
+        assert node.set_parameters([Parameter('near_elbow_threshold', value=0.2)])[0].successful
+        assert node.get_parameter('near_elbow_threshold').value == 0.2

@@ -427,3 +427,53 @@ def test_error_tree_and_codes():
     assert [int(c) for c in IKCode] == [0, 1, 2, 3, 4]
     assert [c.name for c in IKCode] == ['OK', 'UNREACHABLE', 'JOINT_LIMITS', 'SINGULAR', 'INVALID_INPUT']
     assert 'SINGULAR' in repr(e) and "'elbow'" in repr(e)
+
+
+# --- solve_ik: the SolveIK semantics, ROS-free ------------------------------------------------
+
+def test_solve_ik_modes():
+    from pa10_kinematics.ik import FIXED, MAX_LIMIT_MARGIN, NEAREST_TO_SEED, solve_ik
+
+    for q0 in regular_q(20):
+        T, psi0, gc0 = fk(q0), arm_angle(q0), global_configuration(q0)
+        idx = ALL_CONFIGURATIONS.index(gc0)
+        if not np.all(MODEL.within_limits(q0)):
+            continue
+        res = solve_ik(T, FIXED, psi0, idx, q0)
+        np.testing.assert_allclose(res.solution.q, q0, atol=1e-9)
+        assert res.feasible == feasible_arm_angles(T, gc0)
+        assert res.margin == pytest.approx(limit_margin(q0))
+        res = solve_ik(T, NEAREST_TO_SEED, 0.0, -1, q0)
+        np.testing.assert_allclose(res.solution.q, q0, atol=1e-9)
+        res = solve_ik(T, MAX_LIMIT_MARGIN, 0.0, -1)
+        best = max(max_margin_arm_angle(T, g)[1] for g in ALL_CONFIGURATIONS if feasible_arm_angles(T, g))
+        assert res.margin == pytest.approx(best, abs=1e-9)
+        # any configuration at a fixed psi: nearest zero without a seed
+        res = solve_ik(T, FIXED, psi0, -1)
+        cands = [s.q for s in ik_all(T, psi0) if s.ok]
+        assert np.linalg.norm(res.solution.q) == pytest.approx(min(np.linalg.norm(c) for c in cands))
+
+
+def test_solve_ik_rejects_malformed_requests():
+    from pa10_kinematics.ik import NEAREST_TO_SEED, solve_ik
+
+    T = fk(MODEL.ready_pose)
+    for kw in ({'mode': 3}, {'configuration': 8}, {'configuration': -2}, {'mode': NEAREST_TO_SEED},
+               {'seed': np.zeros(5)}, {'psi': math.inf}):
+        assert _code(solve_ik, T, **kw).code == IKCode.INVALID_INPUT
+
+
+def test_kinematic_summary():
+    from pa10_kinematics import jacobian, manipulability
+    from pa10_kinematics.state import kinematic_summary
+
+    q = regular_q(1)[0]
+    s = kinematic_summary(q)
+    np.testing.assert_allclose(s.flange, fk(q), atol=1e-15)
+    np.testing.assert_allclose(s.jacobian, jacobian(q), atol=1e-15)
+    assert s.manipulability == pytest.approx(manipulability(jacobian(q)), rel=1e-9)
+    assert s.arm_angle == pytest.approx(arm_angle(q)) and s.arm_angle_valid
+    assert not (s.near_elbow or s.near_wrist or s.near_shoulder)
+    h = kinematic_summary(np.zeros(7))
+    assert not h.arm_angle_valid and h.near_elbow and h.near_wrist and h.near_shoulder
+    assert h.singular_values[-1] < 1e-12
