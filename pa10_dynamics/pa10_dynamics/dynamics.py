@@ -63,6 +63,8 @@ def check_vector(v: object, name: str) -> np.ndarray:
     Raises:
         InputError: wrong shape or a non-finite value (a ``ValueError`` whose message names ``name``).
     """
+    if type(v) is np.ndarray and v.shape == (N_JOINTS,) and v.dtype == np.float64 and math.isfinite(v.sum()):
+        return v  # fast path for the control loop: already a finite float vector
     return check_q(v, name)
 
 
