@@ -51,4 +51,11 @@ def make_backend(name: str, model, params: Mapping[str, Any]) -> Backend:
         except ValueError as exc:
             raise BackendError(f'sim backend: {exc}') from exc
     # --- arcnet: added by the ARCNET engineer (ArcnetBackend from pa10_driver.arcnet) ---------
+    if name == 'arcnet':
+        from pa10_driver.arcnet.backend import ArcnetBackend, ArcnetConfig
+
+        try:
+            return ArcnetBackend(model, ArcnetConfig.from_params(params))
+        except ValueError as exc:
+            raise BackendError(f'arcnet backend: {exc}') from exc
     raise BackendError(f'unknown backend {name!r}; expected one of {list(BACKEND_NAMES)}')
