@@ -427,9 +427,8 @@ _JOINT_FUNCS = ((0, 'tan', 0, 1, 0), (1, 'cos', 2, -1, 0), (2, 'tan', 3, 4, 0),
                 (4, 'tan', 5, 6, 2), (5, 'cos', 7, -1, 2), (6, 'tan', 8, 9, 2))
 
 
-def _boundary_roots(G: _Geo, gc: tuple[int, int, int], K: _K) -> list[float]:
+def _boundary_roots(coef: list[tuple[float, float, float]], gc: tuple[int, int, int], K: _K) -> list[float]:
     """Every ψ at which some joint of configuration ``gc`` meets a limit (plus harmless extra roots)."""
-    coef = _coefficients(G, gc[1], K)
     roots: list[float] = []
     for j, kind, i_num, i_den, gi in _JOINT_FUNCS:
         lo, hi = K.lo[j], K.hi[j]
@@ -451,33 +450,102 @@ def _boundary_roots(G: _Geo, gc: tuple[int, int, int], K: _K) -> list[float]:
     return roots
 
 
-def _feasible_at(G: _Geo, psi: float, gc: tuple[int, int, int], K: _K) -> bool:
-    q, _, _ = _angles(G, math.sin(psi), math.cos(psi), gc[0], gc[1], gc[2], K)
-    return not _violations(_wrap(q, None, K), K)
+class _Curves:
+    """Joint angles and limit margin of one pose as vectorised functions of ψ, for several configurations."""
+
+    def __init__(self, G: _Geo, K: _K) -> None:
+        self.G, self.K = G, K
+        self._coef: dict[int, list[tuple[float, float, float]]] = {}
+        self._coef_np: dict[int, np.ndarray] = {}
+        self.mid = np.array(K.mid)[None, :, None]
+        self.half = np.array(K.half)[None, :, None]
+
+    def coef(self, g4: int) -> list[tuple[float, float, float]]:
+        c = self._coef.get(g4)
+        if c is None:
+            c = self._coef[g4] = _coefficients(self.G, g4, self.K)
+            self._coef_np[g4] = np.array(c)
+        return c
+
+    def margins(self, gcs: Sequence[tuple[int, int, int]], psi: np.ndarray) -> np.ndarray:
+        """``(len(gcs), P)`` smallest normalised limit margin at arm angles ``psi`` ``(P,)`` or ``(len(gcs), P)``."""
+        n = len(gcs)
+        psi = np.broadcast_to(psi, (n, psi.shape[-1]))
+        for g in gcs:
+            self.coef(g[1])
+        C = np.stack([self._coef_np[g[1]] for g in gcs])  # (n, 10, 3)
+        gg = np.array(gcs, dtype=float)
+        g2, g4, g6 = gg[:, 0:1], gg[:, 1:2], gg[:, 2:3]
+        s, c = np.sin(psi)[:, None, :], np.cos(psi)[:, None, :]
+        Q = C[:, :, 0:1] * s + C[:, :, 1:2] * c + C[:, :, 2:3]  # (n, 10, P)
+        q = np.empty((n, N_JOINTS, psi.shape[-1]))
+        q[:, 0] = np.arctan2(g2 * Q[:, 0], g2 * Q[:, 1])
+        q[:, 1] = g2 * np.arctan2(np.hypot(Q[:, 0], Q[:, 1]), Q[:, 2])
+        q[:, 2] = np.arctan2(g2 * Q[:, 3], g2 * Q[:, 4])
+        q[:, 3] = g4 * self.G.t4r
+        q[:, 4] = np.arctan2(g6 * Q[:, 5], g6 * Q[:, 6])
+        q[:, 5] = g6 * np.arctan2(np.hypot(Q[:, 5], Q[:, 6]), Q[:, 7])
+        q[:, 6] = np.arctan2(g6 * Q[:, 8], g6 * Q[:, 9])
+        v = np.abs(np.remainder(q - self.mid + math.pi, TWO_PI) - math.pi)
+        return np.min((self.half - v) / self.half, axis=1)
+
+    def intervals(self, gcs: Sequence[tuple[int, int, int]]) -> list[list[tuple[float, float]]]:
+        """Feasible ψ intervals of each configuration (see :func:`feasible_arm_angles`)."""
+        K = self.K
+        roots_per = [sorted(set(_boundary_roots(self.coef(g[1]), g, K))) for g in gcs]
+        width = max(1, max(len(r) for r in roots_per))
+        mids = np.zeros((len(gcs), width))
+        for k, r in enumerate(roots_per):
+            if r:
+                ext = r + [r[0] + TWO_PI]
+                mids[k, :len(r)] = [0.5 * (a + b) for a, b in zip(ext[:-1], ext[1:])]
+        feas = self.margins(gcs, mids) >= 0.0
+        return [_arcs(r, feas[k]) for k, r in enumerate(roots_per)]
+
+    def best(self, gcs: Sequence[tuple[int, int, int]], ivs: Sequence[list[tuple[float, float]]]
+             ) -> list[tuple[float, float]]:
+        """``(psi, margin)`` of the largest margin for each configuration: a 2° grid plus the midpoints
+        of the feasible intervals, then five zoom rounds (resolution ~1e-7 rad)."""
+        extra = sorted({0.5 * (a + b) for iv in ivs for a, b in iv})
+        grid = np.concatenate([_GRID, extra]) if extra else _GRID
+        m = self.margins(gcs, grid)
+        k = np.argmax(m, axis=1)
+        rows = np.arange(len(gcs))
+        best, best_m = grid[k], m[rows, k]
+        h = _GRID[1] - _GRID[0]
+        for _ in range(5):
+            cand = best[:, None] + h * _ZOOM[None, :]
+            mc = self.margins(gcs, cand)
+            k = np.argmax(mc, axis=1)
+            better = mc[rows, k] >= best_m
+            best = np.where(better, cand[rows, k], best)
+            best_m = np.where(better, mc[rows, k], best_m)
+            h *= _ZOOM[1] - _ZOOM[0]
+        return [(math.remainder(float(p), TWO_PI), float(v)) for p, v in zip(best, best_m)]
 
 
-def _intervals(G: _Geo, gc: tuple[int, int, int], K: _K) -> list[tuple[float, float]]:
-    if K.lo[3] > gc[1] * G.t4r or gc[1] * G.t4r > K.hi[3]:
-        return []  # q4 does not depend on psi
-    roots = sorted(set(_boundary_roots(G, gc, K)))
+_GRID = np.linspace(-math.pi, math.pi, 181)[:-1]
+_ZOOM = np.linspace(-1.0, 1.0, 25)
+
+
+def _arcs(roots: list[float], feasible: np.ndarray) -> list[tuple[float, float]]:
+    """Intervals in [-π, π] from the sorted roots and the feasibility of each arc after each root."""
     if not roots:
-        return [(-math.pi, math.pi)] if _feasible_at(G, 0.0, gc, K) else []
+        return [(-math.pi, math.pi)] if feasible[0] else []
     m = len(roots)
-    arcs = []  # feasible arcs (start, end) with end possibly beyond π (the wrap arc)
+    arcs: list[tuple[float, float]] = []  # feasible arcs (start, end), end possibly beyond π (the wrap arc)
     for i in range(m):
         a = roots[i]
         b = roots[i + 1] if i + 1 < m else roots[0] + TWO_PI
-        if b - a <= 0.0:
+        if b - a <= 0.0 or not feasible[i]:
             continue
-        if _feasible_at(G, 0.5 * (a + b), gc, K):
-            if arcs and arcs[-1][1] == a:
-                arcs[-1] = (arcs[-1][0], b)
-            else:
-                arcs.append((a, b))
+        if arcs and arcs[-1][1] == a:
+            arcs[-1] = (arcs[-1][0], b)
+        else:
+            arcs.append((a, b))
     if not arcs:
         return []
-    # Merge the wrap arc with the first arc when they touch.
-    if len(arcs) > 1 and arcs[-1][1] - TWO_PI == arcs[0][0]:
+    if len(arcs) > 1 and arcs[-1][1] - TWO_PI == arcs[0][0]:  # the wrap arc continues the first
         first = arcs.pop(0)
         last = arcs.pop()
         arcs.append((last[0], first[1] + TWO_PI))
@@ -491,6 +559,10 @@ def _intervals(G: _Geo, gc: tuple[int, int, int], K: _K) -> list[tuple[float, fl
         else:
             out.append((a, b))
     return sorted(out)
+
+
+def _intervals(G: _Geo, gc: tuple[int, int, int], K: _K) -> list[tuple[float, float]]:
+    return _Curves(G, K).intervals((gc,))[0]
 
 
 def feasible_arm_angles(T: object, gc: Sequence[int] = (1, 1, 1),
@@ -552,44 +624,9 @@ def limit_margin(q: object, model: Pa10Model | None = None) -> float:
     return _margin_q(s, K)
 
 
-def _margin_curve(G: _Geo, gc: tuple[int, int, int], K: _K, psi: np.ndarray) -> np.ndarray:
-    """Vectorised margin over an array of arm angles for one pose and configuration."""
-    coef = np.array(_coefficients(G, gc[1], K))  # (10, 3)
-    s, c = np.sin(psi), np.cos(psi)
-    Q = coef[:, 0:1] * s + coef[:, 1:2] * c + coef[:, 2:3]
-    g2, g4, g6 = gc
-    q = np.empty((N_JOINTS, psi.size))
-    q[0] = np.arctan2(g2 * Q[0], g2 * Q[1])
-    q[1] = g2 * np.arctan2(np.hypot(Q[0], Q[1]), Q[2])
-    q[2] = np.arctan2(g2 * Q[3], g2 * Q[4])
-    q[3] = g4 * G.t4r
-    q[4] = np.arctan2(g6 * Q[5], g6 * Q[6])
-    q[5] = g6 * np.arctan2(np.hypot(Q[5], Q[6]), Q[7])
-    q[6] = np.arctan2(g6 * Q[8], g6 * Q[9])
-    mid = np.array(K.mid)[:, None]
-    half = np.array(K.half)[:, None]
-    v = np.remainder(q - mid + math.pi, TWO_PI) - math.pi
-    return np.min((half - np.abs(v)) / half, axis=0)
-
-
 def _best_psi(G: _Geo, gc: tuple[int, int, int], K: _K) -> tuple[float, float]:
-    """Arm angle of the largest margin (grid + interval midpoints, then zoomed refinement)."""
-    grid = np.linspace(-math.pi, math.pi, 721)[:-1]
-    extra = [0.5 * (a + b) for a, b in _intervals(G, gc, K)]
-    if extra:
-        grid = np.concatenate([grid, extra])
-    m = _margin_curve(G, gc, K, grid)
-    k = int(np.argmax(m))
-    best, best_m = float(grid[k]), float(m[k])
-    h = math.radians(0.5)
-    for _ in range(4):
-        cand = np.linspace(best - h, best + h, 65)
-        mc = _margin_curve(G, gc, K, cand)
-        k = int(np.argmax(mc))
-        if mc[k] >= best_m:
-            best, best_m = float(cand[k]), float(mc[k])
-        h *= 2.0 / 64.0
-    return math.remainder(best, TWO_PI), best_m
+    cur = _Curves(G, K)
+    return cur.best((gc,), cur.intervals((gc,)))[0]
 
 
 def max_margin_arm_angle(T: object, gc: Sequence[int] = (1, 1, 1),
@@ -597,8 +634,8 @@ def max_margin_arm_angle(T: object, gc: Sequence[int] = (1, 1, 1),
     """The arm angle that maximises the smallest normalised distance to the joint limits.
 
     The objective ``min_j margin_j(ψ)`` (see :func:`limit_margin`) is evaluated with the closed form
-    on a 0.5° grid plus the midpoints of the feasible intervals, then refined around the best
-    point to about 1e-8 rad.
+    (vectorised) on a 2° grid plus the midpoints of the feasible intervals, then refined around the
+    best point in five zoom rounds to about 1e-7 rad.
 
     Returns:
         ``(psi, margin)``: ψ [rad] in [-π, π] and its margin (> 0 when feasible).
@@ -632,6 +669,30 @@ def _clip_into(psi: float, intervals: list[tuple[float, float]], inset: float = 
                 best_d = d
                 best = e + inward * min(inset, 0.5 * (b - a))
     return best
+
+
+def _choose_psi(G: _Geo, cur: _Curves, g: tuple[int, int, int], K: _K, psi: float | None,
+                seed_psi: float | None, ref: Sequence[float] | None) -> tuple[float, list[tuple[float, float]] | None]:
+    """Arm angle for one configuration: ``psi`` if given; else the seed's arm angle if it is feasible,
+    else moved into the feasible set; without a seed arm angle, the max-margin one.
+
+    Returns ``(psi, intervals or None if they were not needed)``.
+    """
+    if psi is not None:
+        return psi, None
+    if seed_psi is not None:
+        try:
+            _solve(G, seed_psi, g, ref, K, True)
+            return seed_psi, None
+        except IKError as e:
+            if e.code != IKCode.JOINT_LIMITS:
+                raise
+    iv = cur.intervals((g,))[0]
+    if not iv:
+        raise IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the joint limits')
+    if seed_psi is not None:
+        return _clip_into(seed_psi, iv), iv
+    return cur.best((g,), (iv,))[0][0], iv
 
 
 def ik_nearest(T: object, seed: object, psi: float | None = None, gc: Sequence[int] | None = None,
@@ -673,15 +734,10 @@ def ik_nearest(T: object, seed: object, psi: float | None = None, gc: Sequence[i
     best: IKSolution | None = None
     best_d = math.inf
     last_err: IKError | None = None
+    cur = _Curves(G, K)
     for g in gcs:
         try:
-            if psi is not None:
-                p = psi
-            else:
-                iv = _intervals(G, g, K)
-                if not iv:
-                    raise IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the limits')
-                p = _clip_into(seed_psi, iv) if seed_psi is not None else _best_psi(G, g, K)[0]
+            p = _choose_psi(G, cur, g, K, psi, seed_psi, ref)[0]
             q = _solve(G, p, g, ref, K, True)
         except IKError as e:
             last_err = e
@@ -782,19 +838,28 @@ def solve_ik(T: object, mode: int = FIXED, psi: float = 0.0, configuration: int 
         except SingularityError:
             seed_psi = None  # the seed has no arm angle: fall back to the largest margin
     target = ref if ref is not None else (0.0,) * N_JOINTS
-    best: tuple[float, IKSolution, list[tuple[float, float]], float] | None = None
+    cur = _Curves(G, K)
+    chosen: dict[tuple[int, int, int], tuple[float, list[tuple[float, float]] | None]] = {}
     errors: list[IKError] = []
-    for g in gcs:
+    if mode == MAX_LIMIT_MARGIN or (mode == NEAREST_TO_SEED and seed_psi is None):
+        ivs = cur.intervals(gcs)
+        feas = [(g, iv) for g, iv in zip(gcs, ivs) if iv]
+        if feas:
+            for (g, iv), (p, _) in zip(feas, cur.best([f[0] for f in feas], [f[1] for f in feas])):
+                chosen[g] = (p, iv)
+        for g, iv in zip(gcs, ivs):
+            if not iv:
+                errors.append(IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the '
+                                      'joint limits'))
+    else:
+        for g in gcs:
+            try:
+                chosen[g] = _choose_psi(G, cur, g, K, psi if mode == FIXED else None, seed_psi, ref)
+            except IKError as e:
+                errors.append(e)
+    best: tuple[float, IKSolution, list[tuple[float, float]] | None, float] | None = None
+    for g, (p, iv) in chosen.items():
         try:
-            iv = _intervals(G, g, K)
-            if mode == FIXED:
-                p = psi
-            elif not iv:
-                raise IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the joint limits')
-            elif seed_psi is not None:
-                p = _clip_into(seed_psi, iv)
-            else:
-                p = _best_psi(G, g, K)[0]
             q = _solve(G, p, g, ref, K, True)
         except IKError as e:
             errors.append(e)
@@ -816,4 +881,5 @@ def solve_ik(T: object, mode: int = FIXED, psi: float = 0.0, configuration: int 
                           joints=limits[0].joints, data=limits[0].data)
         raise IKError(errors[0].code, f'no configuration has a solution (e.g. {errors[0].message})',
                       kind=errors[0].kind, data=errors[0].data)
-    return IKRequestResult(best[1], best[2], best[3])
+    iv = best[2] if best[2] is not None else cur.intervals((best[1].gc,))[0]
+    return IKRequestResult(best[1], iv, best[3])
