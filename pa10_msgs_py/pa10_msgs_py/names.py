@@ -66,6 +66,7 @@ SERVO_PAUSE = 'servo/pause'
 
 COMPUTED_TORQUE_REFERENCE = 'computed_torque/reference'
 INVERSE_DYNAMICS = 'inverse_dynamics'
+COMPUTED_TORQUE_STATUS = 'computed_torque/status'
 
 # --- Teleoperation (Phantom Omni, CRTK names in omni_base, phantom_omni.md 3.11) -----------------
 
@@ -145,6 +146,7 @@ SUITE_TOPICS: dict[str, str] = {
     SERVO_ARM_ANGLE_RATE: 'std_msgs/msg/Float64',
     SERVO_STATUS: 'pa10_msgs_py/msg/ServoStatus',
     COMPUTED_TORQUE_REFERENCE: 'trajectory_msgs/msg/JointTrajectory',
+    COMPUTED_TORQUE_STATUS: 'diagnostic_msgs/msg/DiagnosticStatus',
     OMNI_MEASURED_CP: 'geometry_msgs/msg/PoseStamped',
     OMNI_BUTTON1: 'sensor_msgs/msg/Joy',
     OMNI_BUTTON2: 'sensor_msgs/msg/Joy',
