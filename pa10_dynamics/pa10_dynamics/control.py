@@ -368,7 +368,7 @@ class ComputedTorqueController:
 
     def __init__(self, dyn: Dynamics, law: ControlLaw | str = ControlLaw.COMPUTED_TORQUE,
                  gains: Gains | None = None, effort_limits: object = None, state_timeout: float = 0.05,
-                 blend_time: float = 0.2, blend_tolerance: float = 1e-6, inertia_pose: object = None) -> None:
+                 blend_time: float = 0.2, blend_tolerance: float = 1e-3, inertia_pose: object = None) -> None:
         self.dyn = dyn
         self.law = ControlLaw(law)
         self.gains = gains or Gains.from_natural_frequency(30.0, 1.0)
