@@ -111,3 +111,44 @@ def _overrides(**kw):
 
     return [Parameter(k, value=v) for k, v in kw.items()]
 
+
+
+def _trajectory(points, joint_names=names.JOINT_NAMES):
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    msg = JointTrajectory(joint_names=list(joint_names))
+    for t, q, v, a in points:
+        sec, ns = divmod(int(round(t * 1e9)), 1_000_000_000)
+        msg.points.append(JointTrajectoryPoint(positions=list(q), velocities=list(v), accelerations=list(a),
+                                               time_from_start=Duration(sec=sec, nanosec=ns)))
+    return msg
+
+
+def test_reference_from_msg_reorders_and_validates():
+    from pa10_dynamics.nodes.computed_torque import reference_from_msg
+    from pa10_kinematics import load_model
+    from pa10_msgs_py.conversions import MessageError
+
+    m = load_model()
+    lo, hi = m.q_min, m.q_max
+    order = list(reversed(names.JOINT_NAMES))
+    q1 = np.arange(7) * 0.1
+    ref = reference_from_msg(_trajectory([(0.0, np.zeros(7), [], []), (1.0, q1, [], [])], order), 5.0, lo, hi)
+    np.testing.assert_allclose(ref.sample(7.0)[0], q1[::-1])  # message order → joint order
+    assert ref.start == 5.0
+    cases = [
+        (_trajectory([(0.0, np.zeros(7), [], [])], names.JOINT_NAMES[:6]), 'missing'),
+        (_trajectory([], names.JOINT_NAMES), 'no points'),
+        (_trajectory([(0.0, [np.nan] * 7, [], [])]), 'non-finite'),
+        (_trajectory([(0.0, np.zeros(6), [], [])]), 'expected 7'),
+        (_trajectory([(0.0, np.zeros(7), np.zeros(7), []), (1.0, q1, [], [])]), 'velocities given for some'),
+        (_trajectory([(0.0, np.zeros(7), [], np.zeros(7))]), 'accelerations need velocities'),
+        (_trajectory([(0.0, hi + 0.1, [], [])]), 'outside the limits'),
+        (_trajectory([(0.0, np.zeros(7), [], []), (0.0, q1, [], [])]), 'strictly increasing'),
+    ]
+    for msg, what in cases:
+        with pytest.raises(ValueError, match=what):
+            reference_from_msg(msg, 0.0, lo, hi)
+    with pytest.raises(MessageError, match='unknown joint'):
+        reference_from_msg(_trajectory([(0.0, np.zeros(7), [], [])], ['x'] * 7), 0.0, lo, hi)
