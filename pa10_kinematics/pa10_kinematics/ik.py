@@ -851,12 +851,27 @@ def solve_ik(T: object, mode: int = FIXED, psi: float = 0.0, configuration: int 
             if not iv:
                 errors.append(IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the '
                                       'joint limits'))
-    else:
+    elif mode == NEAREST_TO_SEED:
+        assert seed_psi is not None
+        need = []
         for g in gcs:
             try:
-                chosen[g] = _choose_psi(G, cur, g, K, psi if mode == FIXED else None, seed_psi, ref)
+                _solve(G, seed_psi, g, ref, K, True)
+                chosen[g] = (seed_psi, None)
             except IKError as e:
-                errors.append(e)
+                if e.code == IKCode.JOINT_LIMITS:
+                    need.append(g)  # move psi into this configuration's feasible set
+                else:
+                    errors.append(e)
+        for g, iv in zip(need, cur.intervals(need) if need else ()):
+            if iv:
+                chosen[g] = (_clip_into(seed_psi, iv), iv)
+            else:
+                errors.append(IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the '
+                                      'joint limits'))
+    else:
+        for g in gcs:
+            chosen[g] = (psi, None)
     best: tuple[float, IKSolution, list[tuple[float, float]] | None, float] | None = None
     for g, (p, iv) in chosen.items():
         try:

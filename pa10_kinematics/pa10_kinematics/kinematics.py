@@ -217,17 +217,41 @@ def arm_angle(q: object, model: Pa10Model | None = None) -> float:
     """
     m = model or default_model()
     qa = check_q(q)
-    if abs(math.sin(qa[3])) < ELBOW_SINGULAR_TOL:
-        raise SingularityError('elbow', f'elbow stretched or folded (q4 = {qa[3]:.6g} rad): arm angle undefined')
-    F = frames(qa, m)
-    p_e = m.d_se * F[2, :3, 2]
-    p_w = p_e + m.d_ew * F[4, :3, 2]
-    p_ref = reference_elbow(p_w, m)
-    n = p_w / np.linalg.norm(p_w)
-    a = p_ref - n * (n @ p_ref)
-    b = p_e - n * (n @ p_e)
-    cross = a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
-    return math.atan2(float(n @ np.array(cross)), float(a @ b))
+    q1, q2, q3, q4 = qa[:4].tolist()
+    s4 = math.sin(q4)
+    if abs(s4) < ELBOW_SINGULAR_TOL:
+        raise SingularityError('elbow', f'elbow stretched or folded (q4 = {q4:.6g} rad): arm angle undefined')
+    # Scalar form of the DH product (R_0^2 = Rz(q1) Ry(q2); R_0^3 = Rz(q1) Ry(q2) Rz(q3) Rx(-pi/2)):
+    # z2 = (c1 s2, s1 s2, c2), z4 = s4 * M[:, 0] + c4 * z2 with M = Rz(q1) Ry(q2) Rz(q3).
+    c1, s1, c2, s2, c3, s3, c4 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2), math.cos(q3), math.sin(q3), \
+        math.cos(q4)
+    z2x, z2y, z2z = c1 * s2, s1 * s2, c2
+    z4x = s4 * (c1 * c2 * c3 - s1 * s3) + c4 * z2x
+    z4y = s4 * (s1 * c2 * c3 + c1 * s3) + c4 * z2y
+    z4z = -s4 * s2 * c3 + c4 * z2z
+    d_se, d_ew = m.d_se, m.d_ew
+    ex, ey, ez = d_se * z2x, d_se * z2y, d_se * z2z
+    wx, wy, wz = ex + d_ew * z4x, ey + d_ew * z4y, ez + d_ew * z4z
+    # Reference elbow (as reference_elbow(), written out).
+    rho = math.hypot(wx, wy)
+    dist2 = wx * wx + wy * wy + wz * wz
+    if rho < SHOULDER_SINGULAR_TOL:
+        raise SingularityError('shoulder', 'wrist centre on the S1 axis: arm-angle reference plane undefined')
+    c4r = (dist2 - d_se**2 - d_ew**2) / (2 * d_se * d_ew)
+    if abs(c4r) > 1.0:
+        raise SingularityError('elbow', f'wrist centre out of reach (cos q4 = {c4r:.6g})')
+    t4 = math.acos(c4r)
+    t2 = math.atan2(rho, wz) - math.atan2(d_ew * math.sin(t4), d_se + d_ew * math.cos(t4))
+    st2 = math.sin(t2)
+    rx, ry, rz = d_se * wx / rho * st2, d_se * wy / rho * st2, d_se * math.cos(t2)
+    dn = math.sqrt(dist2)
+    nx, ny, nz = wx / dn, wy / dn, wz / dn
+    nr = nx * rx + ny * ry + nz * rz
+    ne = nx * ex + ny * ey + nz * ez
+    ax, ay, az = rx - nx * nr, ry - ny * nr, rz - nz * nr
+    bx, by, bz = ex - nx * ne, ey - ny * ne, ez - nz * ne
+    cross_n = nx * (ay * bz - az * by) + ny * (az * bx - ax * bz) + nz * (ax * by - ay * bx)
+    return math.atan2(cross_n, ax * bx + ay * by + az * bz)
 
 
 def global_configuration(q: object) -> tuple[int, int, int]:

@@ -55,3 +55,35 @@ def e1_circle(radius: float = 0.200, duration: float = 10.0, dt: float = 0.010) 
         ``(t, T)``: ``(N,)`` times [s] and ``(N, 4, 4)`` flange poses in ``pa10_base_link``.
     """
     return circle_yz(WORKSPACE_CENTRE, radius, duration, dt)
+
+
+def e1_joint_trajectory(psi: float, radius: float = 0.200, gc: Sequence[int] = (1, 1, 1), model=None,
+                        seed: Sequence[float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The E1 circle through the batch IK at a fixed arm angle: the joint trajectory to play.
+
+    Args:
+        psi: Arm angle [rad] (the experiment uses :data:`EXPERIMENT_ARM_ANGLES`).
+        radius: Circle radius [m] (0.200 binding; 0.100 is the optional "diameter 200 mm" run).
+        gc: Global configuration (the experiment uses (+1, +1, +1)).
+        model: Robot model; default ``pa10_7c``.
+        seed: Joint vector the first sample's representatives are chosen near (default zero).
+
+    Returns:
+        ``(t, q)``: ``(N,)`` times [s] and ``(N, 7)`` joint angles [rad], continuous (every 2π
+        representative follows the previous sample).
+
+    Raises:
+        IKError: ``JOINT_LIMITS`` / ``SINGULAR`` / ``UNREACHABLE`` when some sample has no solution
+            (``data['samples']`` lists them and ``data['codes']`` their codes).
+    """
+    from pa10_kinematics.errors import IKCode, IKError
+    from pa10_kinematics.ik_batch import ik_path
+
+    t, T = e1_circle(radius)
+    res = ik_path(T, psi, gc, seed=seed, model=model)
+    if not res.ok.all():
+        bad = np.flatnonzero(~res.ok)
+        raise IKError(IKCode(int(res.code[bad[0]])), f'E1 circle at psi = {psi:.6g} rad: {bad.size} of {len(t)} '
+                      f'samples have no solution (first at t = {t[bad[0]]:.2f} s)',
+                      data={'samples': bad, 'codes': res.code[bad]})
+    return t, res.q
