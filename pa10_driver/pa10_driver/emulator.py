@@ -113,7 +113,7 @@ class EmulatorConfig:
     initial_positions: Sequence[float] | None = None
     gear_ratios: Sequence[float] = (50.0,) * N_AXES
     velocity_loop_gain: float = 300.0
-    integration_dt: float = 0.001
+    integration_dt: float = 0.0005
     viscous_friction: Sequence[float] = (0.0,) * N_AXES
     hard_stop_margin: float = 0.2
     limit_alarm_margin: float = 0.02
