@@ -367,7 +367,7 @@ class ComputedTorqueController:
     """
 
     def __init__(self, dyn: Dynamics, law: ControlLaw | str = ControlLaw.COMPUTED_TORQUE,
-                 gains: Gains | None = None, effort_limits: object = None, state_timeout: float = 0.05,
+                 gains: Gains | None = None, effort_limits: object = None, state_timeout: float = 0.1,
                  blend_time: float = 0.2, blend_tolerance: float = 1e-3, inertia_pose: object = None) -> None:
         self.dyn = dyn
         self.law = ControlLaw(law)

@@ -106,7 +106,7 @@ SCHEMA: tuple[Param, ...] = (
     Param('control_rate', 500.0, 'control loop and command/effort rate', 'Hz', (1.0, 2000.0), read_only=True),
     Param('loop', 'thread', 'where the control loop runs: a dedicated thread or an executor timer',
           read_only=True, choices=LOOPS),
-    Param('state_timeout', 0.05, 'joint_states older than this trigger the safe hold', 's', (0.001, 10.0)),
+    Param('state_timeout', 0.1, 'joint_states older than this trigger the safe hold (the driver times out commands after 0.1 s too)', 's', (0.001, 10.0)),
     Param('blend_time', 0.2, 'blend duration when a new reference does not start at the current one', 's',
           (0.001, 10.0)),
     Param('blend_tolerance', 1e-3, 'position [rad] / velocity [rad/s] mismatch above which a new reference '
