@@ -1,0 +1,706 @@
+"""Velocity-level servoing of the PA10 with the arm angle as a null-space channel (ROS-free core).
+
+One :meth:`Servo.step` per servo cycle turns the latest command (a Cartesian twist, a joint jog, a
+pose target, an arm-angle rate) into the next commanded joint state (position, velocity,
+acceleration) for the driver's velocity interface. The node (:mod:`pa10_kinematics.nodes.servo`)
+only stores incoming messages, calls :meth:`Servo.step` from its loop and publishes the result.
+
+Per cycle, in ``normal`` mode:
+
+1. **Kinematics at the commanded state** (integrate from the commanded state, not the noisy
+   measurement): flange pose, Jacobian ``J`` (6×7), arm angle ψ and ``J_ψ = ∂ψ/∂q`` (1×7) from one
+   pass over the DH chain (:mod:`pa10_kinematics.servo_kinematics`). The measured state only
+   initialises the commanded state and resynchronises it when they part by more than
+   ``resync_tolerance``.
+2. **Anti-drift**: a Cartesian motion keeps a reference pose, the pose at the start of the motion
+   integrated with the (scaled) commanded twist. The task twist is the command plus
+   ``position_gain · e_p`` and ``orientation_gain · e_o`` (pose error against the reference), so a
+   pure rotation does not move the flange point and a stop holds exactly.
+3. **Damped least squares** through one eigendecomposition ``J Jᵀ = V Λ Vᵀ``:
+   ``q̇₁ = Jᵀ (J Jᵀ + λ² I)⁻¹ v``, with ``λ² = λ_max² (1 − (σ_min/ε)²)`` below ``σ_min < ε`` and 0
+   elsewhere (Maciejewski & Klein 1988, Chiaverini 1997): exact pseudo-inverse away from
+   singularities, bounded joint speeds near them.
+4. **Arm angle in the null space**: ``q̇ = q̇₁ + c w`` with ``w = (I − J⁺J) J_ψᵀ`` and
+   ``c = (ψ̇_d − J_ψ q̇₁) / (J_ψ w)``, where ``ψ̇_d = ψ̇_cmd + arm_angle_gain · (ψ_ref − ψ)``; ψ_ref is
+   ψ at the start of the motion, advanced by a commanded arm-angle rate. ``w`` is the self-motion
+   direction (the 7-joint arm has a one-dimensional null space), so the flange is not disturbed.
+5. **Singularity deceleration** from the condition number of ``J`` *along the commanded motion*,
+   ``κ_v = σ_max |J⁺ v| / |v|`` (it equals ``κ = σ_max / σ_min`` for a motion along the weakest
+   direction, and is smaller for motions that do not excite it; MoveIt Servo uses κ itself and so
+   locks up also for motions parallel to a singular boundary): scale 1
+   below ``singularity_lower``, linear down to 0 at ``singularity_hard`` when approaching; when the
+   command leads away from the singularity (``κ`` at a probe state ahead along the motion is
+   smaller), both thresholds are multiplied by ``leaving_singularity_multiplier`` (faster exit).
+6. **Joint limits**: within ``joint_limit_slowdown`` of the stop point (``joint_limit_margins`` inside
+   each limit) a joint may approach only at a speed that falls linearly to zero, and never faster
+   than it can brake (``√(2 a d)``); the whole joint velocity is scaled uniformly, so the Cartesian
+   direction is kept. Then velocity limits (``velocity_limit_scale`` × model limits), also uniform.
+7. **Jerk-limited smoothing** with ruckig (state-to-state velocity interface, per-joint velocity,
+   acceleration and jerk limits from the model). The ruckig state is the commanded joint state; its
+   next position is integrated, so a stop decelerates smoothly and ends exactly at rest.
+
+``thesis`` mode is the thesis's open-loop ``q̇ = Jᵀ (J Jᵀ)⁻¹ v``, at the measured state when one is
+given, integrated without smoothing, limits or feedback: the comparison baseline of experiment E3.
+
+Frames: twists and poses in ``pa10_base_link`` unless a twist says ``pa10_flange`` (then rotated into
+the base by the commanded flange orientation). Units: m, rad, s. No rclpy here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from ruckig import ControlInterface, InputParameter, OutputParameter, Ruckig, RuckigError, Synchronization
+
+from pa10_kinematics.errors import InputError
+from pa10_kinematics.model import N_JOINTS, Pa10Model, default_model
+from pa10_kinematics.servo_kinematics import ServoKinematics, servo_kinematics
+
+__all__ = [
+    'CommandKind', 'ServoCode', 'ServoCommand', 'ServoOutput', 'ServoParams', 'Servo', 'thesis_velocity',
+    'dls_velocity',
+]
+
+
+class ServoCode(enum.IntEnum):
+    """Status of a servo cycle; the values equal the ``ServoStatus.msg`` constants."""
+
+    OK = 0
+    DECELERATE_FOR_SINGULARITY = 1
+    HALT_FOR_SINGULARITY = 2
+    LEAVING_SINGULARITY = 3
+    JOINT_LIMIT = 4
+    COMMAND_TIMEOUT = 5
+    PAUSED = 6
+    INVALID_COMMAND = 7
+    IDLE = 8
+    NO_JOINT_STATE = 9
+
+
+class CommandKind(enum.Enum):
+    """Which input drives the motion."""
+
+    NONE = ''
+    TWIST = 'twist'
+    JOINT_JOG = 'joint_jog'
+    POSE = 'pose'
+    ARM_ANGLE_RATE = 'arm_angle_rate'
+
+
+#: Frames a twist may be expressed in.
+TWIST_FRAMES = ('pa10_base_link', 'pa10_flange')
+
+
+@dataclasses.dataclass
+class ServoCommand:
+    """The latest command, as the node stored it.
+
+    Attributes:
+        kind: The input that drives the motion.
+        stamp: Time of the command [s], on the clock the caller passes to :meth:`Servo.step` as
+            ``now``; a command older than ``incoming_command_timeout`` brings a smooth halt.
+        twist: ``(6,)`` ``[vx, vy, vz, wx, wy, wz]`` [m/s, rad/s] of the flange (``TWIST``).
+        frame: Frame of ``twist``: ``pa10_base_link`` or ``pa10_flange``.
+        joint_velocity: ``(7,)`` joint velocities [rad/s] (``JOINT_JOG``; unnamed joints 0).
+        pose: ``(4, 4)`` flange target in ``pa10_base_link`` (``POSE``).
+        arm_angle_rate: Commanded ψ̇ [rad/s], combined with any Cartesian command (or alone).
+        arm_angle_rate_stamp: Time of ``arm_angle_rate`` [s] (it times out separately).
+    """
+
+    kind: CommandKind = CommandKind.NONE
+    stamp: float = -math.inf
+    twist: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(6))
+    frame: str = 'pa10_base_link'
+    joint_velocity: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(N_JOINTS))
+    pose: np.ndarray | None = None
+    arm_angle_rate: float = 0.0
+    arm_angle_rate_stamp: float = -math.inf
+
+    def validate(self) -> None:
+        """Raise :class:`~pa10_kinematics.errors.InputError` for a malformed command."""
+        if self.frame not in TWIST_FRAMES:
+            raise InputError(f'unknown twist frame {self.frame!r}; expected one of {list(TWIST_FRAMES)}')
+        tw = np.asarray(self.twist, dtype=float)
+        if tw.shape != (6,) or not np.all(np.isfinite(tw)):
+            raise InputError(f'twist: expected 6 finite values, got {tw.tolist()}')
+        jv = np.asarray(self.joint_velocity, dtype=float)
+        if jv.shape != (N_JOINTS,) or not np.all(np.isfinite(jv)):
+            raise InputError(f'joint_velocity: expected {N_JOINTS} finite values, got {jv.tolist()}')
+        if not math.isfinite(self.arm_angle_rate):
+            raise InputError(f'arm_angle_rate must be finite, got {self.arm_angle_rate!r}')
+        if self.kind is CommandKind.POSE:
+            if self.pose is None:
+                raise InputError('pose command without a pose')
+            T = np.asarray(self.pose, dtype=float)
+            if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+                raise InputError('pose: expected a finite 4x4 transform')
+            R = T[:3, :3]
+            if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+                raise InputError('pose: rotation part is not a proper rotation')
+
+
+@dataclasses.dataclass
+class ServoParams:
+    """Tuning of the servo; every default is documented here and in the node's parameter schema.
+
+    Attributes:
+        mode: ``'normal'`` or ``'thesis'`` (open-loop ``Jᵀ(JJᵀ)⁻¹ v``, for comparison).
+        incoming_command_timeout: Age [s] after which a command counts as stale (smooth halt).
+        max_linear_speed, max_angular_speed: Clip of the commanded twist [m/s, rad/s].
+        position_gain, orientation_gain: Anti-drift feedback on the pose error [1/s].
+        max_reference_error: A pose error above this [m] restarts the reference at the current pose
+            (e.g. after a joint limit blocked the motion).
+        arm_angle_gain: Feedback on the arm-angle error [1/s] (0 switches the hold off).
+        hold_arm_angle: Use the null space to hold / steer ψ (otherwise minimum-norm, like the thesis).
+        damping_threshold: ε: damping starts below this smallest singular value of J [m or rad].
+        max_damping: λ_max, the damping at σ_min = 0 [m or rad].
+        arm_angle_damping: λ_ψ² regularising ``c`` where ψ is barely controllable [-].
+        singularity_lower, singularity_hard: Condition-number thresholds: decelerate from the lower,
+            halt at the hard one [-] (MoveIt Servo's defaults 17 and 30).
+        leaving_singularity_multiplier: Both thresholds are multiplied by this when the motion leads
+            away from the singularity [-].
+        singularity_probe_time: The probe state ahead is ``q + q̇ · this`` [s].
+        joint_limit_margins: ``(7,)`` stop distance inside each position limit [rad].
+        joint_limit_slowdown: ``(7,)`` width of the zone before the stop point in which the approach
+            speed falls linearly to zero [rad].
+        velocity_limit_scale: Fraction of the model's velocity limits the servo commands [-].
+        acceleration_limit_scale, jerk_limit_scale: Fractions of the model's limits for ruckig [-].
+        cartesian_linear_acceleration, cartesian_linear_jerk: Limits per axis of the jerk-limited
+            ramp (ruckig) that the commanded twist passes before the reference integrates it
+            [m/s², m/s³]; the angular ones [rad/s², rad/s³]. Starts and stops of a twist stream then
+            follow a straight, smooth profile and the joint-level smoothing rarely has to intervene.
+        pose_linear_tolerance, pose_angular_tolerance: A pose target counts as reached within these
+            [m, rad] (motion stops).
+        pose_gain: Proportional gain of pose tracking [1/s] (speed clipped to the max speeds).
+        resync_tolerance: Largest |q_measured − q_commanded| [rad] before the commanded state is
+            reset to the measurement.
+        arm_angle_rate_timeout: Age [s] after which a commanded arm-angle rate counts as zero.
+    """
+
+    mode: str = 'normal'
+    incoming_command_timeout: float = 0.1
+    max_linear_speed: float = 0.25
+    max_angular_speed: float = 1.0
+    position_gain: float = 10.0
+    orientation_gain: float = 10.0
+    max_reference_error: float = 0.02
+    arm_angle_gain: float = 10.0
+    hold_arm_angle: bool = True
+    damping_threshold: float = 0.02
+    max_damping: float = 0.02
+    arm_angle_damping: float = 1e-4
+    singularity_lower: float = 17.0
+    singularity_hard: float = 30.0
+    leaving_singularity_multiplier: float = 1.5
+    singularity_probe_time: float = 0.05
+    joint_limit_margins: Sequence[float] = (0.02,) * N_JOINTS
+    joint_limit_slowdown: Sequence[float] = (0.1,) * N_JOINTS
+    velocity_limit_scale: float = 1.0
+    acceleration_limit_scale: float = 1.0
+    jerk_limit_scale: float = 1.0
+    cartesian_linear_acceleration: float = 1.0
+    cartesian_linear_jerk: float = 10.0
+    cartesian_angular_acceleration: float = 4.0
+    cartesian_angular_jerk: float = 40.0
+    pose_linear_tolerance: float = 2e-4
+    pose_angular_tolerance: float = 2e-3
+    pose_gain: float = 5.0
+    resync_tolerance: float = 0.05
+    arm_angle_rate_timeout: float = 0.1
+
+    def validate(self) -> None:
+        """Raise ``ValueError`` for an inconsistent parameter set."""
+        if self.mode not in ('normal', 'thesis'):
+            raise InputError(f'mode must be normal or thesis, got {self.mode!r}')
+        if not 1.0 <= self.singularity_lower < self.singularity_hard:
+            raise InputError('need 1 <= singularity_lower < singularity_hard')
+        for name in ('joint_limit_margins', 'joint_limit_slowdown'):
+            v = np.asarray(getattr(self, name), dtype=float)
+            if v.shape != (N_JOINTS,) or np.any(v < 0) or not np.all(np.isfinite(v)):
+                raise InputError(f'{name}: expected {N_JOINTS} finite values >= 0')
+        for name in ('velocity_limit_scale', 'acceleration_limit_scale', 'jerk_limit_scale'):
+            if not 0.0 < getattr(self, name) <= 1.0:
+                raise InputError(f'{name} must be in (0, 1]')
+
+
+@dataclasses.dataclass
+class ServoOutput:
+    """Result of one cycle.
+
+    Attributes:
+        position: ``(7,)`` commanded joint angles at the end of the cycle [rad].
+        velocity: ``(7,)`` joint velocity to command for this cycle [rad/s] (the mean over the cycle,
+            consistent with ``position``).
+        acceleration: ``(7,)`` commanded joint acceleration [rad/s²].
+        code: The cycle's :class:`ServoCode`.
+        message: Human-readable status.
+        active_input: Which input drove the cycle (``CommandKind`` value).
+        condition_number: κ of J at the commanded state [-].
+        arm_angle: ψ of the commanded state [rad] (nan where undefined).
+        arm_angle_target: ψ being held or steered to [rad] (nan when none).
+        velocity_scale: Product of the singularity, joint-limit and speed-limit scales (0..1).
+        position_error, orientation_error: Pose error against the reference (or pose target) [m, rad].
+        moving: The commanded joint velocity is not zero (the node keeps publishing while true).
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    code: ServoCode
+    message: str
+    active_input: str
+    condition_number: float
+    arm_angle: float
+    arm_angle_target: float
+    velocity_scale: float
+    position_error: float
+    orientation_error: float
+    moving: bool
+
+
+# --- small linear algebra ----------------------------------------------------------------------
+
+def thesis_velocity(J: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The thesis's minimum-norm joint velocity ``Jᵀ (J Jᵀ)⁻¹ v`` [rad/s] for a ``(6,)`` twist."""
+    return J.T @ np.linalg.solve(J @ J.T, v)
+
+
+def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_damping: float,
+                 J_psi: np.ndarray | None = None, psi_rate: float = 0.0,
+                 arm_angle_damping: float = 1e-4) -> tuple[np.ndarray, float, float, float, float]:
+    """Damped least squares with the arm angle in the null space (module doc, steps 3-4).
+
+    Args:
+        J: ``(6, 7)`` geometric Jacobian.
+        v: ``(6,)`` task twist [m/s, rad/s], base frame.
+        damping_threshold: ε [m or rad]; max_damping: λ_max.
+        J_psi: ``(7,)`` arm-angle Jacobian, or ``None`` for the minimum-norm solution.
+        psi_rate: Desired ψ̇ [rad/s].
+        arm_angle_damping: λ_ψ² of the null-space coefficient.
+
+    Returns:
+        ``(q̇ (7,), σ_min, σ_max, λ², κ_v)``: κ_v is the condition number along the task direction,
+        ``σ_max |J⁺ v| / |v|`` (between 1 and κ; κ when ``v`` points along the weakest direction;
+        1 for ``v = 0``).
+    """
+    lam, V = np.linalg.eigh(J @ J.T)
+    s_min = math.sqrt(max(float(lam[0]), 0.0))
+    s_max = math.sqrt(max(float(lam[-1]), 0.0))
+    lam2 = 0.0
+    if s_min < damping_threshold:
+        lam2 = max_damping * max_damping * (1.0 - (s_min / damping_threshold) ** 2)
+    inv = 1.0 / np.maximum(lam + lam2, 1e-300)
+    a = V.T @ v
+    vv = float(v @ v)
+    kappa_v = 1.0
+    if vv > 0.0:
+        kappa_v = math.sqrt(max(float(lam[-1]) * float(np.sum(a * a / np.maximum(lam, 1e-300))) / vv, 1.0))
+    if J_psi is None:
+        qd = J.T @ (V @ (inv * a))
+        return qd, s_min, s_max, lam2, kappa_v
+    B = np.empty((6, 2))
+    B[:, 0] = v
+    B[:, 1] = J @ J_psi
+    X = V @ (inv[:, None] * (V.T @ B))
+    Y = J.T @ X
+    qd = Y[:, 0]
+    w = J_psi - Y[:, 1]
+    m = float(J_psi @ w)
+    c = (psi_rate - float(J_psi @ qd)) * m / (m * m + arm_angle_damping)
+    return qd + c * w, s_min, s_max, lam2, kappa_v
+
+
+def _condition(J: np.ndarray) -> float:
+    lam = np.linalg.eigvalsh(J @ J.T)
+    return math.sqrt(max(float(lam[-1]), 0.0) / max(float(lam[0]), 1e-300))
+
+
+def _rotation_error(Rd: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Angle-axis vector [rad] (base frame) that rotates ``R`` onto ``Rd``."""
+    Re = Rd @ R.T
+    v = np.array((Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]))
+    cos_t = max(-1.0, min(1.0, (Re[0, 0] + Re[1, 1] + Re[2, 2] - 1.0) * 0.5))
+    theta = math.acos(cos_t)
+    if theta < 1e-6:
+        return 0.5 * v
+    if math.pi - theta < 1e-4:
+        from pa10_kinematics.kinematics import rotation_error
+
+        return rotation_error(Rd, R)
+    return (theta / (2.0 * math.sin(theta))) * v
+
+
+def _exp_so3(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues)."""
+    th = math.sqrt(float(w @ w))
+    if th < 1e-12:
+        return np.eye(3)
+    k = w / th
+    K = np.array(((0.0, -k[2], k[1]), (k[2], 0.0, -k[0]), (-k[1], k[0], 0.0)))
+    return np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# --- the servo ----------------------------------------------------------------------------------
+
+class Servo:
+    """The servo's state across cycles and its one step per cycle.
+
+    Args:
+        params: :class:`ServoParams` (validated).
+        model: Robot model; default ``pa10_7c``.
+        dt: Nominal cycle [s] (the ruckig cycle; :meth:`step` may pass the measured one).
+
+    Raises:
+        InputError: invalid parameters.
+    """
+
+    def __init__(self, params: ServoParams | None = None, model: Pa10Model | None = None,
+                 dt: float = 0.002) -> None:
+        self.params = params or ServoParams()
+        self.params.validate()
+        self.model = model or default_model()
+        self.dt = float(dt)
+        m = self.model
+        self._q_min = np.asarray(m.q_min, dtype=float)
+        self._q_max = np.asarray(m.q_max, dtype=float)
+        self._otg = Ruckig(N_JOINTS, self.dt)
+        self._inp = InputParameter(N_JOINTS)
+        self._out = OutputParameter(N_JOINTS)
+        self._inp.control_interface = ControlInterface.Velocity
+        self._inp.synchronization = Synchronization.Phase
+        self._inp.target_acceleration = [0.0] * N_JOINTS
+        self._cotg = Ruckig(6, self.dt)
+        self._cinp = InputParameter(6)
+        self._cout = OutputParameter(6)
+        self._cinp.control_interface = ControlInterface.Velocity
+        self._cinp.synchronization = Synchronization.Phase
+        self._cinp.target_acceleration = [0.0] * 6
+        self._twist = [0.0] * 6
+        self._twist_acc = [0.0] * 6
+        self._scale_prev = 1.0
+        self.apply_params()
+        self.q: np.ndarray | None = None
+        self.qd = np.zeros(N_JOINTS)
+        self.qdd = np.zeros(N_JOINTS)
+        self.paused = False
+        self._reset_reference()
+        self._pose_reached = False
+        self.last: ServoOutput | None = None
+
+    # ------------------------------------------------------------------ configuration and state
+    def apply_params(self, params: ServoParams | None = None) -> None:
+        """Install (new) parameters: limits for ruckig and the joint-limit zones."""
+        if params is not None:
+            params.validate()
+            self.params = params
+        p, m = self.params, self.model
+        self._v_max = np.asarray(m.velocity_limits, dtype=float) * p.velocity_limit_scale
+        self._a_max = np.asarray(m.acceleration_limits, dtype=float) * p.acceleration_limit_scale
+        self._j_max = np.asarray(m.jerk_limits, dtype=float) * p.jerk_limit_scale
+        self._inp.max_velocity = self._v_max.tolist()
+        self._inp.max_acceleration = self._a_max.tolist()
+        self._inp.max_jerk = self._j_max.tolist()
+        self._cinp.max_velocity = [p.max_linear_speed] * 3 + [p.max_angular_speed] * 3
+        self._cinp.max_acceleration = [p.cartesian_linear_acceleration] * 3 + [p.cartesian_angular_acceleration] * 3
+        self._cinp.max_jerk = [p.cartesian_linear_jerk] * 3 + [p.cartesian_angular_jerk] * 3
+        self._stop_lo = self._q_min + np.asarray(p.joint_limit_margins, dtype=float)
+        self._stop_hi = self._q_max - np.asarray(p.joint_limit_margins, dtype=float)
+        self._slow = np.maximum(np.asarray(p.joint_limit_slowdown, dtype=float), 1e-9)
+
+    def _reset_reference(self) -> None:
+        self._p_ref: np.ndarray | None = None
+        self._R_ref: np.ndarray | None = None
+        self._psi_ref: float | None = None
+        self._kind_prev = CommandKind.NONE
+        self._twist = [0.0] * 6
+        self._twist_acc = [0.0] * 6
+
+    def reset(self, q: object, qd: object = None) -> None:
+        """(Re)start the commanded state at ``q`` ``(7,)`` [rad] (velocity ``qd``, default 0).
+
+        Raises:
+            InputError: not 7 finite values.
+        """
+        qa = np.asarray(q, dtype=float)
+        if qa.shape != (N_JOINTS,) or not np.all(np.isfinite(qa)):
+            raise InputError(f'q: expected {N_JOINTS} finite values, got {qa!r}')
+        self.q = qa.copy()
+        self.qd = np.zeros(N_JOINTS) if qd is None else np.clip(np.asarray(qd, dtype=float), -self._v_max,
+                                                                 self._v_max)
+        self.qdd = np.zeros(N_JOINTS)
+        self._reset_reference()
+
+    @property
+    def initialised(self) -> bool:
+        """A commanded state exists (from :meth:`reset` or a measurement)."""
+        return self.q is not None
+
+    def set_paused(self, paused: bool) -> None:
+        """Pause (smooth halt, then hold) or resume; a resumed motion starts a new reference."""
+        self.paused = bool(paused)
+        self._reset_reference()
+
+    # ------------------------------------------------------------------ the cycle
+    def step(self, command: ServoCommand, now: float, dt: float | None = None,
+             measured: np.ndarray | None = None) -> ServoOutput:
+        """Run one servo cycle.
+
+        Args:
+            command: The latest command (validated by the caller or here: an invalid one halts).
+            now: Current time [s], same clock as ``command.stamp``.
+            dt: Duration of this cycle [s]; default the nominal ``dt``.
+            measured: ``(7,)`` measured joint angles [rad], or ``None`` (then the commanded state
+                runs alone; the first cycle needs :meth:`reset` or a measurement).
+
+        Returns:
+            A :class:`ServoOutput`. Before any state is known: code ``NO_JOINT_STATE``, zeros.
+        """
+        p = self.params
+        h = self.dt if dt is None else float(dt)
+        if measured is not None:
+            qm = np.asarray(measured, dtype=float)
+            if self.q is None or (p.mode == 'normal' and np.max(np.abs(qm - self.q)) > p.resync_tolerance):
+                self.reset(qm)
+            elif p.mode == 'thesis':
+                self.q = qm.copy()
+        if self.q is None:
+            z = np.zeros(N_JOINTS)
+            out = ServoOutput(z, z.copy(), z.copy(), ServoCode.NO_JOINT_STATE, 'waiting for joint_states', '',
+                              math.nan, math.nan, math.nan, 0.0, 0.0, 0.0, False)
+            self.last = out
+            return out
+        code, message = ServoCode.OK, ''
+        kind = command.kind
+        try:
+            command.validate()
+        except InputError as exc:
+            kind, code, message = CommandKind.NONE, ServoCode.INVALID_COMMAND, str(exc)
+        if kind is not CommandKind.NONE and now - command.stamp > p.incoming_command_timeout:
+            kind, code, message = CommandKind.NONE, ServoCode.COMMAND_TIMEOUT, 'command timed out: halting'
+        psi_rate = command.arm_angle_rate if now - command.arm_angle_rate_stamp <= p.arm_angle_rate_timeout else 0.0
+        if kind is CommandKind.NONE and psi_rate != 0.0:
+            kind, code, message = CommandKind.ARM_ANGLE_RATE, ServoCode.OK, ''
+        if self.paused:
+            kind, code, message, psi_rate = CommandKind.NONE, ServoCode.PAUSED, 'paused', 0.0
+        if p.mode == 'thesis':
+            return self._step_thesis(command, kind, code, message, h)
+        return self._step_normal(command, kind, code, message, psi_rate, h)
+
+    def _step_thesis(self, command: ServoCommand, kind: CommandKind, code: ServoCode, message: str,
+                     h: float) -> ServoOutput:
+        k = servo_kinematics(self.q, self.model)
+        v = np.zeros(6)
+        if kind is CommandKind.TWIST:
+            v = self._base_twist(command, k)
+        qd = thesis_velocity(k.J, v) if kind is CommandKind.TWIST else np.zeros(N_JOINTS)
+        if kind is CommandKind.JOINT_JOG:
+            qd = np.asarray(command.joint_velocity, dtype=float).copy()
+        kappa = _condition(k.J)
+        q_next = self.q + h * qd
+        self.qdd = (qd - self.qd) / h
+        self.q, self.qd = q_next, qd
+        out = ServoOutput(q_next.copy(), qd.copy(), self.qdd.copy(), code, message or 'thesis mode', kind.value,
+                          kappa, k.psi, math.nan, 1.0, 0.0, 0.0, bool(np.any(qd != 0.0)))
+        self.last = out
+        return out
+
+    def _base_twist(self, command: ServoCommand, k: ServoKinematics) -> np.ndarray:
+        p = self.params
+        v = np.asarray(command.twist, dtype=float).copy()
+        if command.frame == 'pa10_flange':
+            v[:3] = k.R @ v[:3]
+            v[3:] = k.R @ v[3:]
+        lin, ang = float(np.linalg.norm(v[:3])), float(np.linalg.norm(v[3:]))
+        if lin > p.max_linear_speed:
+            v[:3] *= p.max_linear_speed / lin
+        if ang > p.max_angular_speed:
+            v[3:] *= p.max_angular_speed / ang
+        return v
+
+    def _step_normal(self, command: ServoCommand, kind: CommandKind, code: ServoCode, message: str,
+                     psi_rate: float, h: float) -> ServoOutput:
+        p = self.params
+        q = self.q
+        assert q is not None
+        k = servo_kinematics(q, self.model)
+        cartesian = kind in (CommandKind.TWIST, CommandKind.ARM_ANGLE_RATE, CommandKind.NONE)
+        if kind in (CommandKind.JOINT_JOG, CommandKind.POSE) or self._kind_prev in (CommandKind.JOINT_JOG,
+                                                                                     CommandKind.POSE):
+            if kind is not self._kind_prev:
+                self._reset_reference()
+        self._kind_prev = kind
+        v_ff = np.zeros(6)
+        v_cmd = v_ff
+        e_p, e_o = np.zeros(3), np.zeros(3)
+        task = np.zeros(6)
+        if cartesian:
+            if kind is CommandKind.TWIST:
+                v_cmd = self._base_twist(command, k)
+            if self._p_ref is None:
+                self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
+                self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
+            v_ff = self._smooth_twist(v_cmd if kind is CommandKind.TWIST else None, h)
+            e_p = self._p_ref - k.p
+            e_o = _rotation_error(self._R_ref, k.R)
+            if float(np.linalg.norm(e_p)) > p.max_reference_error:
+                self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
+                e_p, e_o = np.zeros(3), np.zeros(3)
+                message = message or 'pose reference restarted (error above max_reference_error)'
+            task[:3] = v_ff[:3] + p.position_gain * e_p
+            task[3:] = v_ff[3:] + p.orientation_gain * e_o
+        elif kind is CommandKind.POSE:
+            T = np.asarray(command.pose, dtype=float)
+            e_p = T[:3, 3] - k.p
+            e_o = _rotation_error(T[:3, :3], k.R)
+            reached = (float(np.linalg.norm(e_p)) <= p.pose_linear_tolerance
+                       and float(np.linalg.norm(e_o)) <= p.pose_angular_tolerance)
+            if reached:
+                message = message or 'pose target reached'
+            else:
+                task[:3] = p.pose_gain * e_p
+                task[3:] = p.pose_gain * e_o
+                lin, ang = float(np.linalg.norm(task[:3])), float(np.linalg.norm(task[3:]))
+                if lin > p.max_linear_speed:
+                    task[:3] *= p.max_linear_speed / lin
+                if ang > p.max_angular_speed:
+                    task[3:] *= p.max_angular_speed / ang
+        # Arm angle reference.
+        psi_target = math.nan
+        use_psi = p.hold_arm_angle and k.psi_valid and kind is not CommandKind.JOINT_JOG
+        psi_des = 0.0
+        if use_psi:
+            if self._psi_ref is None:
+                self._psi_ref = k.psi
+            psi_target = self._psi_ref
+            psi_des = psi_rate + p.arm_angle_gain * _wrap(self._psi_ref - k.psi)
+        elif not k.psi_valid:
+            self._psi_ref = None
+        # Joint velocity before scaling.
+        kappa = math.nan
+        if kind is CommandKind.JOINT_JOG:
+            qd = np.asarray(command.joint_velocity, dtype=float).copy()
+            kappa = _condition(k.J)
+            s_sing = 1.0
+        else:
+            qd, s_min, s_max, _, kappa_v = dls_velocity(k.J, task, p.damping_threshold, p.max_damping,
+                                                        k.J_psi if use_psi else None, psi_des, p.arm_angle_damping)
+            kappa = s_max / max(s_min, 1e-300)
+            s_sing = 1.0
+            if kappa_v > p.singularity_lower and np.any(qd != 0.0):
+                s_sing, code, message = self._singularity_scale(q, qd, kappa, kappa_v, code, message)
+        # Joint limits and velocity limits (uniform scaling keeps the direction).
+        s_lim = self._limit_scale(q, qd * s_sing)
+        if s_lim < 1.0 and code is ServoCode.OK:
+            code, message = ServoCode.JOINT_LIMIT, 'approaching a joint limit: slowing down'
+        qd_s = qd * (s_sing * s_lim)
+        peak = np.max(np.abs(qd_s) / self._v_max)
+        s_vel = 1.0 / peak if peak > 1.0 else 1.0
+        scale = s_sing * s_lim * s_vel
+        target = qd * scale
+        # Jerk-limited smoothing: the commanded joint state follows the target velocity.
+        inp, out = self._inp, self._out
+        if self._otg.delta_time != h:
+            self._otg.delta_time = h
+        inp.current_position = q.tolist()
+        inp.current_velocity = self.qd.tolist()
+        inp.current_acceleration = self.qdd.tolist()
+        inp.target_velocity = target.tolist()
+        try:
+            self._otg.update(inp, out)
+            q_next = np.array(out.new_position)
+            qd_next = np.array(out.new_velocity)
+            qdd_next = np.array(out.new_acceleration)
+        except RuckigError:  # numerically degenerate input: step the velocity within the acceleration limit
+            qd_next = self.qd + np.clip(target - self.qd, -self._a_max * h, self._a_max * h)
+            q_next = q + 0.5 * h * (self.qd + qd_next)
+            qdd_next = (qd_next - self.qd) / h
+        # Last resort: never command past the stop points.
+        over = (q_next > self._stop_hi) & (qd_next > 0) | (q_next < self._stop_lo) & (qd_next < 0)
+        if np.any(over):
+            q_next = np.where(over, np.clip(q_next, self._stop_lo, self._stop_hi), q_next)
+            qd_next = np.where(over, 0.0, qd_next)
+            qdd_next = np.where(over, 0.0, qdd_next)
+            if code is ServoCode.OK:
+                code, message = ServoCode.JOINT_LIMIT, 'joint at its stop point'
+        v_mean = (q_next - q) / h
+        self.q, self.qd, self.qdd = q_next, qd_next, qdd_next
+        # Advance the references with the scaled feed-forward.
+        if cartesian and self._p_ref is not None and self._R_ref is not None:
+            if np.any(v_cmd[:3] != 0.0):
+                self._p_ref = self._p_ref + (scale * h) * v_cmd[:3]
+            if np.any(v_cmd[3:] != 0.0):
+                self._R_ref = _exp_so3((scale * h) * v_cmd[3:]) @ self._R_ref
+        self._scale_prev = scale
+        if use_psi and self._psi_ref is not None and psi_rate != 0.0:
+            self._psi_ref = _wrap(self._psi_ref + scale * h * psi_rate)
+        moving = bool(np.any(qd_next != 0.0) or np.any(target != 0.0))
+        if code is ServoCode.OK and not message:
+            message = 'ok' if kind is not CommandKind.NONE else 'holding'
+        out_s = ServoOutput(q_next.copy(), v_mean, qdd_next.copy(), code, message, kind.value, kappa, k.psi,
+                            psi_target, scale, float(np.linalg.norm(e_p)), float(np.linalg.norm(e_o)), moving)
+        self.last = out_s
+        return out_s
+
+    def _smooth_twist(self, v: np.ndarray | None, h: float) -> np.ndarray:
+        """Jerk-limited ramp of the commanded twist (``None``: ramp to rest); returns the mean over ``h``."""
+        if v is None and not any(self._twist) and not any(self._twist_acc):
+            return np.zeros(6)
+        inp, out = self._cinp, self._cout
+        if self._cotg.delta_time != h:
+            self._cotg.delta_time = h
+        inp.current_position = [0.0] * 6
+        inp.current_velocity = self._twist
+        inp.current_acceleration = self._twist_acc
+        inp.target_velocity = [0.0] * 6 if v is None else v.tolist()
+        try:
+            self._cotg.update(inp, out)
+        except RuckigError:  # numerically degenerate input: take the target at once
+            self._twist, self._twist_acc = list(inp.target_velocity), [0.0] * 6
+            return np.array(self._twist)
+        self._twist = list(out.new_velocity)
+        self._twist_acc = list(out.new_acceleration)
+        if v is None and max(abs(x) for x in self._twist) < 1e-12:
+            self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
+        return np.array(out.new_position) / h
+
+    def _singularity_scale(self, q: np.ndarray, qd: np.ndarray, kappa: float, kappa_v: float,
+                           code: ServoCode, message: str) -> tuple[float, ServoCode, str]:
+        """Deceleration scale (0..1) near a singularity, and the status (module doc, step 5)."""
+        p = self.params
+        n = float(np.max(np.abs(qd) / self._v_max))
+        probe = q + qd * (p.singularity_probe_time / max(n, 1.0))
+        kappa_ahead = _condition(servo_kinematics(probe, self.model).J)
+        leaving = kappa_ahead < kappa
+        lo, hi = p.singularity_lower, p.singularity_hard
+        if leaving:
+            lo, hi = lo * p.leaving_singularity_multiplier, hi * p.leaving_singularity_multiplier
+        s = min(1.0, max(0.0, (hi - kappa_v) / (hi - lo)))
+        if code is not ServoCode.OK:
+            return s, code, message
+        what = f'(condition {kappa:.1f}, along the motion {kappa_v:.1f})'
+        if leaving:
+            return s, ServoCode.LEAVING_SINGULARITY, f'leaving a singularity {what}'
+        if s <= 0.0:
+            return s, ServoCode.HALT_FOR_SINGULARITY, f'halted at a singularity {what}'
+        return s, ServoCode.DECELERATE_FOR_SINGULARITY, f'near a singularity {what}: decelerating'
+
+    def _limit_scale(self, q: np.ndarray, qd: np.ndarray) -> float:
+        """Uniform scale (0..1) that keeps every joint within its slow-down profile (step 6)."""
+        d_hi = self._stop_hi - q
+        d_lo = q - self._stop_lo
+        d = np.where(qd > 0, d_hi, d_lo)
+        near = (d < self._slow) & (qd != 0.0)
+        if not np.any(near):
+            return 1.0
+        dd = np.maximum(d[near], 0.0)
+        allowed = np.minimum(self._v_max[near] * dd / self._slow[near], np.sqrt(2.0 * self._a_max[near] * dd) * 0.5)
+        speed = np.abs(qd[near])
+        return float(min(1.0, np.min(allowed / speed)))
