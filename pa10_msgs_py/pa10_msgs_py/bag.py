@@ -1015,7 +1015,12 @@ class BagReader:
         """Per file: (path, readable bytes, file size, error or '')."""
         return [(str(s.path), s.recovered_bytes, s.path.stat().st_size, s.error) for s in self._scans]
 
-    def _resolve_topics(self, topics: Iterable[str] | str | None) -> set[str] | None:
+    def resolve_topics(self, topics: Iterable[str] | str | None) -> set[str] | None:
+        """Topic names as stored (leading ``/`` added when needed); None stays None (all).
+
+        Raises:
+            UnknownTopicError: a topic not in the bag.
+        """
         if topics is None:
             return None
         if isinstance(topics, str):
@@ -1043,7 +1048,7 @@ class BagReader:
             UnknownTopicError: a topic not in the bag.
             BagFormatError: a damaged record (without ``recover``).
         """
-        wanted = self._resolve_topics(topics)
+        wanted = self.resolve_topics(topics)
         for scan in self._scans:
             if scan.complete and not self.recover:
                 yield from self._iter_seeking(scan, wanted, start_ns, end_ns)
@@ -1098,7 +1103,7 @@ class BagReader:
         Raises:
             UnknownTypeError: a selected topic's type is not installed (and ``dynamic`` is False).
         """
-        wanted = self._resolve_topics(topics)
+        wanted = self.resolve_topics(topics)
         selected = [t for t in self._topics.values() if wanted is None or t.name in wanted]
         if dynamic:
             decode = self._dynamic_decoder()
