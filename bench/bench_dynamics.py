@@ -171,7 +171,8 @@ def bench_dds(loop: str, seconds: float, use_driver: bool) -> dict:
         'period_median_ms': float(last['period_median_ms']), 'period_p99_ms': float(last['period_p99_ms']),
         'period_max_ms': float(last['period_max_ms']), 'missed_cycles': int(last['missed_cycles']),
         'max_consecutive_missed': int(last['max_consecutive_missed']),
-        'node_compute_median_us': float(last['compute_median_us']), 'node_compute_p99_us': float(last['compute_p99_us']),
+        'node_compute_median_us': float(last['compute_median_us']),
+        'node_compute_p99_us': float(last['compute_p99_us']),
     }
 
 

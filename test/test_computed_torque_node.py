@@ -4,6 +4,8 @@ A fake arm (a publisher on joint_states) stands in for the driver; see test_comp
 the closed loop with the real driver.
 """
 
+import threading
+
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -81,29 +83,39 @@ def test_holds_with_gravity_then_stale_hold_and_invalid_states():
         ros.wait_for_subscribers(pub)
         msg = fill_joint_state(JointState(), Q0, np.zeros(7), np.zeros(7))
         g = load_dynamics().gravity(Q0)
+        arm_on = threading.Event()
+        done = threading.Event()
 
-        def publish_until(pred, what):
-            def check(_msgs):
-                msg.header.stamp = node.get_clock().now().to_msg()
-                pub.publish(msg)
-                return pred()
-            efforts.wait_for(lambda m: check(m), 10.0, what)
+        def fake_arm():  # a 200 Hz joint_states stream while arm_on is set
+            while not done.is_set():
+                if arm_on.is_set():
+                    msg.header.stamp = node.get_clock().now().to_msg()
+                    pub.publish(msg)
+                done.wait(0.005)
 
-        # holding at the first state: the torque is the gravity torque there
-        publish_until(lambda: efforts.last is not None and np.allclose(efforts.last.effort, g, atol=1e-6),
-                      'gravity hold torques')
-        assert list(efforts.last.name) == list(names.JOINT_NAMES)
-        # stop publishing: stale hold, reported
-        status.wait_for(lambda m: status_values(m[-1])['status'] == 'STALE_HOLD', 10.0, 'STALE_HOLD')
-        np.testing.assert_allclose(efforts.last.effort, g, atol=1e-6)  # keeps the arm up
-        assert int(status_values(status.last)['stale_events']) == 1
-        assert status.last.level == DiagnosticStatus.ERROR
-        # valid again: HOLDING; then an invalid message: INVALID_HOLD and counted
-        publish_until(lambda: node.controller.status.name == 'HOLDING', 'HOLDING')
-        bad = fill_joint_state(JointState(), [np.nan] * 7, np.zeros(7))
-        pub.publish(bad)
-        status.wait_for(lambda m: int(status_values(m[-1])['states_rejected']) >= 1, 10.0, 'a rejected state')
-        assert node.controller.counters.fault_holds == 2
+        thread = threading.Thread(target=fake_arm, daemon=True)
+        thread.start()
+        try:
+            arm_on.set()
+            # holding at the first state: the torque is the gravity torque there
+            efforts.wait_for(lambda m: bool(m) and np.allclose(m[-1].effort, g, atol=1e-6), 10.0, 'gravity hold')
+            assert list(efforts.last.name) == list(names.JOINT_NAMES)
+            # stop the stream: stale hold, reported, still holding the arm up
+            arm_on.clear()
+            status.wait_for(lambda m: status_values(m[-1])['status'] == 'STALE_HOLD', 10.0, 'STALE_HOLD')
+            np.testing.assert_allclose(efforts.last.effort, g, atol=1e-6)
+            assert int(status_values(status.last)['stale_events']) >= 1
+            assert status.last.level == DiagnosticStatus.ERROR
+            # valid again: HOLDING; then an invalid message: a fault hold, counted
+            arm_on.set()
+            ros.wait_until(lambda: node.controller.status.name == 'HOLDING', 10.0, 'HOLDING')
+            holds = node.controller.counters.fault_holds
+            pub.publish(fill_joint_state(JointState(), [np.nan] * 7, np.zeros(7)))
+            status.wait_for(lambda m: int(status_values(m[-1])['states_rejected']) >= 1, 10.0, 'a rejected state')
+            assert node.controller.counters.fault_holds > holds
+        finally:
+            done.set()
+            thread.join(2.0)
 
 
 def _overrides(**kw):

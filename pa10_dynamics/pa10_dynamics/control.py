@@ -23,8 +23,6 @@ import bisect
 import dataclasses
 import enum
 import math
-from collections.abc import Sequence
-
 import numpy as np
 
 from pa10_dynamics.dynamics import Dynamics, check_vector
@@ -589,8 +587,3 @@ class LoopStats:
         """Period statistics of the kept cycles [s]."""
         return self._summary(self._periods[:min(self._np, self._periods.size)])
 
-
-def reference_from_arrays(times: Sequence[float], positions: np.ndarray, velocities: np.ndarray | None,
-                          accelerations: np.ndarray | None, start: float) -> Reference:
-    """Build a :class:`Reference` (a thin alias kept for the node layer; see :class:`Reference`)."""
-    return Reference(times, positions, velocities, accelerations, start=start)

@@ -20,7 +20,8 @@ from pa10_kinematics.errors import InputError
 from pa10_kinematics.model import N_JOINTS
 
 
-def rk4_step(plant: Dynamics, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def rk4_step(plant: Dynamics, q: np.ndarray, qd: np.ndarray, tau: np.ndarray,
+             dt: float) -> tuple[np.ndarray, np.ndarray]:
     """One classical Runge-Kutta step of ``q̈ = FD(q, q̇, τ)`` with ``τ`` held constant over ``dt`` [s]."""
     fd = plant._forward_dynamics
     k1v = fd(q, qd, tau)

@@ -43,7 +43,8 @@ def test_thesis_and_pinocchio_agree_at_random_states(pair):
     worst = dict(tau=0.0, B=0.0, Cqd=0.0, g=0.0)
     for _ in range(40):
         q, qd, qdd = random_state(th.model)
-        worst['tau'] = max(worst['tau'], np.abs(th.inverse_dynamics(q, qd, qdd) - pn.inverse_dynamics(q, qd, qdd)).max())
+        d_tau = th.inverse_dynamics(q, qd, qdd) - pn.inverse_dynamics(q, qd, qdd)
+        worst['tau'] = max(worst['tau'], np.abs(d_tau).max())
         worst['B'] = max(worst['B'], np.abs(th.mass_matrix(q) - pn.mass_matrix(q)).max())
         worst['Cqd'] = max(worst['Cqd'], np.abs(th.coriolis_matrix(q, qd) @ qd - pn.coriolis_matrix(q, qd) @ qd).max())
         worst['g'] = max(worst['g'], np.abs(th.gravity(q) - pn.gravity(q)).max())

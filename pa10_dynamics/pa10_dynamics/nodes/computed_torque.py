@@ -106,7 +106,8 @@ SCHEMA: tuple[Param, ...] = (
     Param('control_rate', 500.0, 'control loop and command/effort rate', 'Hz', (1.0, 2000.0), read_only=True),
     Param('loop', 'thread', 'where the control loop runs: a dedicated thread or an executor timer',
           read_only=True, choices=LOOPS),
-    Param('state_timeout', 0.1, 'joint_states older than this trigger the safe hold (the driver times out commands after 0.1 s too)', 's', (0.001, 10.0)),
+    Param('state_timeout', 0.1, 'joint_states older than this trigger the safe hold (the driver times out '
+          'commands after 0.1 s too)', 's', (0.001, 10.0)),
     Param('blend_time', 0.2, 'blend duration when a new reference does not start at the current one', 's',
           (0.001, 10.0)),
     Param('blend_tolerance', 1e-3, 'position [rad] / velocity [rad/s] mismatch above which a new reference '
@@ -220,6 +221,10 @@ class ComputedTorqueNode(Node):
         self.create_timer(1.0 / cfg['status_rate'], self._publish_status)
 
         self._stop = threading.Event()
+        # Held by every callback that publishes; destroy_node takes it to close, so that no callback
+        # publishes on a destroyed node (the executor may still run one during teardown).
+        self._pub_lock = threading.Lock()
+        self._closing = False
         self._thread: threading.Thread | None = None
         if cfg['loop'] == 'timer':
             self.create_timer(self.period, self._cycle)
@@ -230,7 +235,8 @@ class ComputedTorqueNode(Node):
         self.get_logger().info(
             f'computed_torque ready: law {cfg["law"]}, {cfg["implementation"]} dynamics, parameter set '
             f'{p.name} (payload {p.payload_mass} kg), {cfg["control_rate"]:g} Hz from a {cfg["loop"]}; '
-            f'kp {self.controller.gains.kp.round(3).tolist()} 1/s^2, kd {self.controller.gains.kd.round(3).tolist()} 1/s')
+            f'kp {self.controller.gains.kp.round(3).tolist()} 1/s^2, '
+            f'kd {self.controller.gains.kd.round(3).tolist()} 1/s')
         for w in p.warnings:
             self.get_logger().info(f'parameter set {p.name}: {w}')
 
@@ -295,10 +301,14 @@ class ComputedTorqueNode(Node):
 
     def _cycle(self) -> None:
         t0 = time.monotonic()
-        try:
-            self._cycle_body(t0)
-        except Exception as exc:  # noqa: BLE001 - the loop must keep running and report
-            self.get_logger().error(f'control cycle failed: {type(exc).__name__}: {exc}', throttle_duration_sec=1.0)
+        with self._pub_lock:
+            if self._closing:
+                return
+            try:
+                self._cycle_body(t0)
+            except Exception as exc:  # noqa: BLE001 - the loop must keep running and report
+                self.get_logger().error(f'control cycle failed: {type(exc).__name__}: {exc}',
+                                        throttle_duration_sec=1.0)
         self.stats.record(t0, time.monotonic() - t0)
 
     def _cycle_body(self, t0: float) -> None:
@@ -376,7 +386,9 @@ class ComputedTorqueNode(Node):
                                 values=[KeyValue(key=k, value=str(v)) for k, v in kv.items()])
 
     def _publish_status(self) -> None:
-        self.pub_status.publish(self.status_message())
+        with self._pub_lock:
+            if not self._closing:
+                self.pub_status.publish(self.status_message())
 
     # --- inverse_dynamics service -------------------------------------------------------------------
 
@@ -408,6 +420,8 @@ class ComputedTorqueNode(Node):
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)
+        with self._pub_lock:
+            self._closing = True
         super().destroy_node()
 
 
