@@ -5,7 +5,7 @@ integration test starts it with the test's ROS domain). It
 
 1. publishes one latched ``robot_description`` (transient local) at once;
 2. waits (bounded) until every stream publisher has ``--subscribers`` subscribers;
-3. publishes for ``--duration`` seconds on a 2 ms grid: ``joint_states`` and ``command/velocity`` at
+3. publishes (history ``--depth``, see :func:`qos`) for ``--duration`` seconds on a 2 ms grid: ``joint_states`` and ``command/velocity`` at
    500 Hz, ``driver_state``, ``kinematic_state``, ``servo/status``, ``servo/twist`` at 100 Hz;
 4. waits until every reliable message is acknowledged, prints ``published <topic> <count>`` lines
    and ``done``, then keeps the latched publisher alive until SIGINT/SIGTERM.
@@ -21,6 +21,7 @@ import sys
 import time
 
 from geometry_msgs.msg import TwistStamped
+from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
@@ -76,11 +77,28 @@ def make(topic: str, seq: int):
     return msg
 
 
+def qos(profile: QoSProfile, depth: int) -> QoSProfile:
+    """``profile`` with a deeper history (the suite's reliability and durability).
+
+    With the suite's depth (10, or 1 for commands) a reliable writer overwrites samples not yet
+    acknowledged when the reader's process is starved for more than depth / rate (20 ms at 500 Hz):
+    the samples are then lost at the DDS level, for any subscriber. On this shared 2-core machine
+    (load average 10 while other engineers test) that happens, so the loss test publishes with
+    2 s of history and checks what the recorder can be responsible for.
+    """
+    if depth <= 0:
+        return profile
+    return QoSProfile(history=profile.history, depth=depth, reliability=profile.reliability,
+                      durability=profile.durability)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument('--duration', type=float, default=10.0, help='publishing time [s]')
     parser.add_argument('--subscribers', type=int, default=1, help='wait for this many subscribers per topic')
     parser.add_argument('--topics', nargs='*', default=list(STREAMS), help='streams to publish')
+    parser.add_argument('--depth', type=int, default=1000,
+                        help='history depth of the stream publishers (0 = the suite QoS depth as it is)')
     args = parser.parse_args()
 
     import rclpy
@@ -92,7 +110,7 @@ def main() -> int:
     try:
         latched = node.create_publisher(String, ROBOT_DESCRIPTION, LATCHED_QOS)
         latched.publish(String(data=ROBOT_DESCRIPTION_TEXT))
-        pubs = {t: node.create_publisher(STREAMS[t][0], t, STREAMS[t][2]) for t in args.topics}
+        pubs = {t: node.create_publisher(STREAMS[t][0], t, qos(STREAMS[t][2], args.depth)) for t in args.topics}
         deadline = time.monotonic() + 20.0
         while any(p.get_subscription_count() < args.subscribers for p in pubs.values()):
             if time.monotonic() > deadline:

@@ -12,7 +12,8 @@
   QoS metadata, reliable volatile keep-last 10. So a latched ``robot_description`` is republished
   transient local and late subscribers still get it.
 * ``wait_for_subscribers`` holds the start until every publisher has that many subscribers
-  (bounded by ``wait_timeout``), then ``delay`` seconds pass before the first message.
+  (bounded by ``wait_timeout``; transient-local publishers excepted, since late subscribers get
+  their messages anyway), then ``delay`` seconds pass before the first message.
 * At the end a summary is printed (messages, and how late they went out: median, p99, max).
 """
 
@@ -113,7 +114,9 @@ class Player(Node):
             except UnknownTypeError as exc:
                 raise UnknownTypeError(t.type, str(exc).split(': ', 1)[-1] +
                                        '; leave the topic out with --topics', topic=t.name) from None
-        self.publishers_ = {t.name: self.create_publisher(classes[t.name], t.name, offer_qos(t)) for t in self.topics}
+        qos = {t.name: offer_qos(t) for t in self.topics}
+        self._latched = {n for n, q in qos.items() if q.durability == DurabilityPolicy.TRANSIENT_LOCAL}
+        self.publishers_ = {t.name: self.create_publisher(classes[t.name], t.name, qos[t.name]) for t in self.topics}
         self.done = threading.Event()
         self._stop = threading.Event()
         self.published = 0
@@ -136,7 +139,8 @@ class Player(Node):
             return
         deadline = time.monotonic() + self.cfg['wait_timeout']
         while not self._stop.is_set():
-            short = [n for n, p in self.publishers_.items() if p.get_subscription_count() < need]
+            short = [n for n, p in self.publishers_.items()
+                     if n not in self._latched and p.get_subscription_count() < need]
             if not short:
                 return
             if time.monotonic() >= deadline:
