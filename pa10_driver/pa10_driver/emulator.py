@@ -820,8 +820,12 @@ class DirectTransport(Transport):
 
 
 class EmulatorServer:
-    """Runs a :class:`ControllerEmulator` on UDP: a physics thread at the cycle, a receive thread,
-    a delayed-reply sender and an optional JSON control channel.
+    """Runs a :class:`ControllerEmulator` on UDP in one event-loop thread.
+
+    The thread ticks the physics at the cycle on its own clock and, between ticks, answers every
+    frame as soon as it arrives (delayed replies wait in a queue); one thread, so the controller
+    never competes with itself for the interpreter lock. An optional control channel (JSON over
+    UDP, :func:`handle_control`) injects faults and reports the state.
 
     Args:
         emulator: The controller.
@@ -830,45 +834,43 @@ class EmulatorServer:
         clock: Monotonic clock [s].
     """
 
+    #: Frames handled in a row before the loop checks the tick again.
+    MAX_BURST = 32
+
     def __init__(self, emulator: ControllerEmulator, host: str = '127.0.0.1', port: int = 0,
                  control_port: int | None = None, clock: Callable[[], float] = time.monotonic) -> None:
         self.emulator = emulator
         self._clock = clock
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((host, port))
+        self.sock.setblocking(False)
         self.port = self.sock.getsockname()[1]
         self.control: socket.socket | None = None
         self.control_port: int | None = None
         if control_port is not None:
             self.control = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self.control.bind((host, control_port))
+            self.control.setblocking(False)
             self.control_port = self.control.getsockname()[1]
         self._stop = threading.Event()
         self._heap: list[tuple[float, int, bytes, Any]] = []
-        self._heap_cond = threading.Condition()
         self._counter = 0
-        self._threads: list[threading.Thread] = []
+        self._thread: threading.Thread | None = None
+        #: Times the loop fell more than 5 cycles behind and restarted its schedule.
         self.tick_overruns = 0
 
     def start(self) -> EmulatorServer:
-        """Start the threads; returns self."""
-        for target, name in ((self._physics_loop, 'emu-physics'), (self._rx_loop, 'emu-rx'),
-                             (self._tx_loop, 'emu-tx'), (self._control_loop, 'emu-control')):
-            if target == self._control_loop and self.control is None:
-                continue
-            t = threading.Thread(target=target, name=name, daemon=True)
-            t.start()
-            self._threads.append(t)
+        """Start the loop thread; returns self."""
+        self._thread = threading.Thread(target=self._run, name='arcnet-emulator', daemon=True)
+        self._thread.start()
         return self
 
     def stop(self) -> None:
-        """Stop the threads and close the sockets (idempotent)."""
+        """Stop the thread and close the sockets (idempotent)."""
         self._stop.set()
-        with self._heap_cond:
-            self._heap_cond.notify_all()
-        for t in self._threads:
-            t.join(timeout=2.0)
-        self._threads = []
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
         for s in (self.sock, self.control):
             if s is not None:
                 with contextlib.suppress(OSError):
@@ -880,76 +882,63 @@ class EmulatorServer:
     def __exit__(self, *exc: object) -> None:
         self.stop()
 
-    def _physics_loop(self) -> None:
+    def _run(self) -> None:
         cycle = self.emulator.config.cycle
-        nxt = self._clock()
+        next_tick = self._clock()
+        inputs = [self.sock] + ([self.control] if self.control is not None else [])
         while not self._stop.is_set():
             now = self._clock()
-            if now < nxt:
-                time.sleep(nxt - now)
-                continue
+            while self._heap and self._heap[0][0] <= now:
+                _, _, reply, addr = heapq.heappop(self._heap)
+                self._send(reply, addr)
+            if now >= next_tick:
+                try:
+                    self.emulator.tick(now)
+                except Exception:  # noqa: BLE001 - keep the controller alive; the log says what broke
+                    _log.exception('emulator tick failed')
+                next_tick += cycle
+                if self._clock() - next_tick > 5 * cycle:  # far behind (machine stalled): resynchronise
+                    self.tick_overruns += 1
+                    next_tick = self._clock() + cycle
+            wake = next_tick if not self._heap else min(next_tick, self._heap[0][0])
             try:
-                self.emulator.tick(now)
-            except Exception:  # noqa: BLE001 - keep the controller alive; the log says what broke
-                _log.exception('emulator tick failed')
-            nxt += cycle
-            if self._clock() - nxt > 5 * cycle:  # far behind (machine stalled): resynchronise
-                self.tick_overruns += 1
-                nxt = self._clock()
-
-    def _rx_loop(self) -> None:
-        while not self._stop.is_set():
-            try:
-                ready, _, _ = select.select([self.sock], [], [], 0.05)
-                if not ready:
-                    continue
-                frame, addr = self.sock.recvfrom(2048)
+                ready, _, _ = select.select(inputs, [], [], max(0.0, min(wake - self._clock(), 0.05)))
             except (OSError, ValueError):
-                if self._stop.is_set():
-                    return
-                continue
-            for delay, reply in self.emulator.handle_frame(frame, self._clock()):
+                return  # sockets closed under us: stopping
+            if self.sock in ready:
+                self._serve_frames()
+            if self.control is not None and self.control in ready:
+                self._serve_control()
+
+    def _serve_frames(self) -> None:
+        for _ in range(self.MAX_BURST):
+            try:
+                frame, addr = self.sock.recvfrom(2048)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                return
+            now = self._clock()
+            for delay, reply in self.emulator.handle_frame(frame, now):
                 if delay <= 0:
                     self._send(reply, addr)
                 else:
-                    with self._heap_cond:
-                        self._counter += 1
-                        heapq.heappush(self._heap, (self._clock() + delay, self._counter, reply, addr))
-                        self._heap_cond.notify_all()
+                    self._counter += 1
+                    heapq.heappush(self._heap, (now + delay, self._counter, reply, addr))
 
     def _send(self, reply: bytes, addr: Any) -> None:
         with contextlib.suppress(OSError):
             self.sock.sendto(reply, addr)
 
-    def _tx_loop(self) -> None:
-        while not self._stop.is_set():
-            with self._heap_cond:
-                if not self._heap:
-                    self._heap_cond.wait(0.05)
-                    continue
-                due = self._heap[0][0]
-                wait = due - self._clock()
-                if wait > 0:
-                    self._heap_cond.wait(wait)
-                    continue
-                _, _, reply, addr = heapq.heappop(self._heap)
-            self._send(reply, addr)
-
-    def _control_loop(self) -> None:
+    def _serve_control(self) -> None:
         assert self.control is not None
-        while not self._stop.is_set():
-            try:
-                ready, _, _ = select.select([self.control], [], [], 0.05)
-                if not ready:
-                    continue
-                data, addr = self.control.recvfrom(65536)
-            except (OSError, ValueError):
-                if self._stop.is_set():
-                    return
-                continue
-            answer = handle_control(self.emulator, data)
-            with contextlib.suppress(OSError):
-                self.control.sendto(json.dumps(answer).encode(), addr)
+        try:
+            data, addr = self.control.recvfrom(65536)
+        except OSError:
+            return
+        answer = handle_control(self.emulator, data)
+        with contextlib.suppress(OSError):
+            self.control.sendto(json.dumps(answer).encode(), addr)
 
 
 def handle_control(emulator: ControllerEmulator, data: bytes) -> dict[str, Any]:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import logging
+import math
 import threading
 import time
 from collections.abc import Mapping, Sequence
@@ -38,6 +39,9 @@ from pa10_driver.arcnet.transport import RawArcnetTransport, Transport, Transpor
 from pa10_driver.backend import N_AXES, ArmState, AxisCommand, AxisMode, Backend, BackendError
 
 _log = logging.getLogger('pa10_driver.arcnet')
+
+#: Shortest interval between two protocol warnings in the log [s] (a flood would load the loop).
+WARN_INTERVAL = 1.0
 
 #: Slots the arm uses, per arm type (3.4: a 6C leaves slot 2, S3, zero).
 SLOTS_IN_USE = {
@@ -203,6 +207,8 @@ class ArcnetBackend(Backend):
                               brake_on=np.ones(N_AXES, dtype=bool))
         self.stats = ArcnetStats()
         self.last_error = ''
+        self._last_warn = -math.inf
+        self._suppressed = 0
 
     # --- Backend interface ---------------------------------------------------------------------
 
@@ -413,6 +419,16 @@ class ArcnetBackend(Backend):
         f.words[:] = np.where(self._slots, word, 0)
         return f
 
+    def _warn(self, text: str) -> None:
+        """Log a protocol warning, at most once per :data:`WARN_INTERVAL` (the rest are counted)."""
+        now = self._clock()
+        if now - self._last_warn >= WARN_INTERVAL:
+            extra = f' ({self._suppressed} similar suppressed)' if self._suppressed else ''
+            _log.warning('%s%s', text, extra)
+            self._last_warn, self._suppressed = now, 0
+        else:
+            self._suppressed += 1
+
     def _latch(self, text: str) -> None:
         if not self._fault:
             _log.error('ARCNET fault: %s', text)
@@ -442,6 +458,12 @@ class ArcnetBackend(Backend):
         for attempt in range(retries + 1):
             if attempt:
                 self.stats.retries += 1
+            # Whatever arrived before this request cannot be its reply: late answers to earlier
+            # requests. Discard them now, so that a backlog never shifts the seq window.
+            try:
+                self.stats.stale += self._transport.drain()
+            except TransportError as exc:
+                self.last_error = str(exc)
             seq = self._seq.next()
             frame = build(seq)
             t0 = self._clock()
@@ -475,7 +497,7 @@ class ArcnetBackend(Backend):
                     continue
                 self.stats.invalid += 1
                 self.last_error = f'invalid reply to {chr(cmd)} seq {seq}: {verdict.value} ({len(got)} bytes)'
-                _log.warning('%s', self.last_error)
+                self._warn(self.last_error)
                 break
         return None
 
