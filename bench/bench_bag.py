@@ -1,0 +1,168 @@
+#!/usr/bin/env python3
+"""Benchmark: recording throughput of :class:`pa10_msgs_py.bag.BagWriter` against ``rosbags``' writer.
+
+Both writers get the same pre-serialized messages in the same run (what the recorder's writer thread
+hands over: CDR bytes plus a receive time), a suite-like mix per 2 ms tick: ``joint_states`` and
+``command/velocity`` (JointState, 7 joints) every tick, ``driver_state``, ``kinematic_state``,
+``servo/status``, ``servo/twist`` every 5th tick. Each writer creates a rosbag2 MCAP folder; figures
+per writer: messages/s and payload MB/s on the wall clock, CPU seconds (``time.process_time``),
+file size, and the read-back rate of the same bag by our reader and by ``rosbags``' reader.
+
+Writers compared:
+* ``ours zstd`` — the defaults the recorder uses (zstd chunks, time-based chunk flush, fsync);
+* ``ours zstd, no fsync`` and ``ours none`` (no compression, no fsync);
+* ``rosbags zstd`` (``CompressionMode.STORAGE``: zstd chunks) and ``rosbags none``.
+
+Exits 0; figures are printed (and written to ``bench/results/bench_bag.json``), never asserted.
+Usage: ``scripts/with_env.sh python bench/bench_bag.py [--seconds 30] [--repeat 3]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from geometry_msgs.msg import TwistStamped
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
+from rosbags.rosbag2 import Writer as RosbagsWriter
+from rosbags.rosbag2.metadata import parse_qos
+from sensor_msgs.msg import JointState
+
+from pa10_msgs_py import bag
+from pa10_msgs_py.msg import DriverState, KinematicState, ServoStatus
+from pa10_msgs_py.names import JOINT_NAMES, STATE_QOS
+
+T0 = 1_700_000_000_000_000_000  # [ns]
+TICK_NS = 2_000_000  # [ns] 500 Hz
+
+
+def suite_messages(seconds: float) -> tuple[dict[str, str], list[tuple[str, bytes, int]]]:
+    """Topic → type, and (topic, CDR bytes, log time) for ``seconds`` of suite-like traffic."""
+    types = {'/joint_states': 'sensor_msgs/msg/JointState', '/command/velocity': 'sensor_msgs/msg/JointState',
+             '/driver_state': 'pa10_msgs_py/msg/DriverState', '/kinematic_state': 'pa10_msgs_py/msg/KinematicState',
+             '/servo/status': 'pa10_msgs_py/msg/ServoStatus', '/servo/twist': 'geometry_msgs/msg/TwistStamped'}
+    out = []
+    for tick in range(int(seconds * 1e9 / TICK_NS)):
+        t = T0 + tick * TICK_NS
+        js = JointState(name=list(JOINT_NAMES), position=[0.001 * tick + k for k in range(7)],
+                        velocity=[0.1 * k for k in range(7)], effort=[float(tick % 13)] * 7)
+        js.header.stamp.sec, js.header.stamp.nanosec = divmod(t, 1_000_000_000)
+        out.append(('/joint_states', bag.serialized_bytes(js), t + 100_000))
+        out.append(('/command/velocity', bag.serialized_bytes(JointState(name=list(JOINT_NAMES),
+                                                                         velocity=[0.01 * tick] * 7)), t + 200_000))
+        if tick % 5 == 0:
+            out.append(('/driver_state', bag.serialized_bytes(DriverState(backend='sim', cycles=tick,
+                                                                          alarm_codes=[0] * 7)), t + 300_000))
+            out.append(('/kinematic_state', bag.serialized_bytes(KinematicState(positions=[0.1] * 7)), t + 400_000))
+            out.append(('/servo/status', bag.serialized_bytes(ServoStatus(message='ok')), t + 500_000))
+            out.append(('/servo/twist', bag.serialized_bytes(TwistStamped()), t + 600_000))
+    return types, out
+
+
+def write_ours(path: Path, types, messages, **kwargs) -> None:
+    with bag.BagWriter(path, **kwargs) as w:
+        for topic, type_name in types.items():
+            w.add_topic(topic, type_name, [STATE_QOS])
+        write = w.write
+        for topic, data, t in messages:
+            write(topic, data, t)
+
+
+def write_rosbags(path: Path, types, messages, compress: bool) -> None:
+    w = RosbagsWriter(path, version=9, storage_plugin=StoragePlugin.MCAP)
+    if compress:
+        w.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    qos = parse_qos(bag.dump_qos_profiles([STATE_QOS]))
+    with w:
+        conns = {}
+        for topic, type_name in types.items():
+            conns[topic] = w.add_connection(topic, type_name, msgdef=bag.message_definition(type_name),
+                                            rihs01=bag.type_hash(type_name), offered_qos_profiles=qos)
+        write = w.write
+        for topic, data, t in messages:
+            write(conns[topic], t, data)
+
+
+def read_ours(path: Path) -> int:
+    return sum(1 for _ in bag.BagReader(path).raw_messages())
+
+
+def read_rosbags(path: Path) -> int:
+    with AnyReader([path]) as r:
+        return sum(1 for _ in r.messages())
+
+
+def measure(fn, path: Path) -> tuple[float, float]:
+    """(wall [s], CPU [s]) of ``fn(path)`` into a fresh folder."""
+    if path.exists():
+        shutil.rmtree(path)
+    wall, cpu = time.perf_counter(), time.process_time()
+    fn(path)
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--seconds', type=float, default=30.0, help='seconds of suite traffic to write')
+    parser.add_argument('--repeat', type=int, default=3, help='runs per writer (the best is reported)')
+    args = parser.parse_args()
+
+    t = time.perf_counter()
+    types, messages = suite_messages(args.seconds)
+    payload = sum(len(d) for _, d, _ in messages)
+    print(f'{len(messages)} messages ({args.seconds:.0f} s of suite traffic, {payload / 1e6:.2f} MB payload) '
+          f'prepared in {time.perf_counter() - t:.1f} s')
+    writers = {
+        'ours zstd (recorder defaults)': lambda p: write_ours(p, types, messages),
+        'ours zstd, no fsync': lambda p: write_ours(p, types, messages, fsync=False),
+        'ours none, no fsync': lambda p: write_ours(p, types, messages, compression='none', fsync=False),
+        'rosbags zstd': lambda p: write_rosbags(p, types, messages, compress=True),
+        'rosbags none': lambda p: write_rosbags(p, types, messages, compress=False),
+    }
+    results = {}
+    with tempfile.TemporaryDirectory(prefix='bench_bag_') as tmp:
+        for name, fn in writers.items():
+            path = Path(tmp) / name.split()[0]
+            runs = [measure(fn, path) for _ in range(args.repeat)]  # interleaving is not needed: same data
+            wall, cpu = min(runs, key=lambda r: r[0])
+            size = sum(f.stat().st_size for f in path.glob('*.mcap'))
+            r0 = time.perf_counter()
+            n_ours = read_ours(path)
+            read_ours_s = time.perf_counter() - r0
+            r0 = time.perf_counter()
+            n_rosbags = read_rosbags(path)
+            read_rosbags_s = time.perf_counter() - r0
+            assert n_ours == n_rosbags == len(messages), (name, n_ours, n_rosbags)
+            results[name] = {
+                'wall_s': wall, 'cpu_s': cpu, 'wall_median_s': statistics.median(r[0] for r in runs),
+                'msgs_per_s': len(messages) / wall, 'payload_mb_per_s': payload / 1e6 / wall,
+                'msgs_per_cpu_s': len(messages) / cpu,
+                'file_mb': size / 1e6, 'read_ours_msgs_per_s': n_ours / read_ours_s,
+                'read_rosbags_msgs_per_s': n_rosbags / read_rosbags_s,
+            }
+    print(f'\n{"writer":32s} {"msgs/s":>10s} {"MB/s":>7s} {"wall s":>7s} {"CPU s":>6s} {"msgs/CPU-s":>10s} '
+          f'{"file MB":>8s} '
+          f'{"read ours/s":>12s} {"read rosbags/s":>15s}')
+    for name, r in results.items():
+        print(f'{name:32s} {r["msgs_per_s"]:10.0f} {r["payload_mb_per_s"]:7.1f} {r["wall_s"]:7.3f} {r["cpu_s"]:6.3f} '
+              f'{r["msgs_per_cpu_s"]:10.0f} '
+              f'{r["file_mb"]:8.2f} {r["read_ours_msgs_per_s"]:12.0f} {r["read_rosbags_msgs_per_s"]:15.0f}')
+    ours, peer = results['ours zstd, no fsync'], results['rosbags zstd']
+    print(f'\nours / rosbags (zstd, no fsync): {ours["msgs_per_s"] / peer["msgs_per_s"]:.2f}x messages/s (wall), '
+          f'{ours["cpu_s"] / peer["cpu_s"]:.2f}x CPU time (the machine is shared: CPU time is the steadier figure); suite traffic is {len(messages) / args.seconds:.0f} msgs/s, '
+          f'so our writer has {ours["msgs_per_s"] / (len(messages) / args.seconds):.0f}x headroom')
+    out = Path(__file__).resolve().parent / 'results' / 'bench_bag.json'
+    out.parent.mkdir(exist_ok=True)
+    out.write_text(json.dumps({'messages': len(messages), 'payload_bytes': payload, 'seconds': args.seconds,
+                               'results': results}, indent=2))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
