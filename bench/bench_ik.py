@@ -213,8 +213,14 @@ def bench_service(qs, Ts, calls):
         ros.run('pa10_kinematics', 'ik_service')
         cli = ros.client(SolveIK, names.SOLVE_IK)
         ros.wait_for_service(cli, timeout=30.0)
+        for _ in range(5):  # the first response can be lost while discovery completes (see test_ik_service.py)
+            try:
+                ros.call(cli, SolveIK.Request(), timeout=3.0)
+                break
+            except AssertionError:
+                continue
         for label, mode in (('fixed', SolveIK.Request.FIXED), ('max_limit_margin', SolveIK.Request.MAX_LIMIT_MARGIN)):
-            times, ok = [], []
+            times, ok, lost = [], [], 0
             for k in range(calls + 20):
                 i = k % len(qs)
                 req = SolveIK.Request()
@@ -227,12 +233,16 @@ def bench_service(qs, Ts, calls):
                 fut = cli.call_async(req)
                 fut.add_done_callback(lambda _f: done.set())
                 if not done.wait(5.0):
-                    raise RuntimeError('solve_ik did not answer within 5 s')
+                    cli.remove_pending_request(fut)
+                    lost += 1
+                    print(f'  (call {k} of {label} got no answer within 5 s; counted as a failure)', file=sys.stderr)
+                    continue
                 dt = time.perf_counter() - t0
                 if k >= 20:  # the first calls warm up discovery and caches
                     times.append(dt)
                     ok.append(fut.result().success)
-            out[label] = stats(times, ok)
+            out[label] = stats(times, ok + [False] * lost)
+            out[label]['lost'] = lost
     return out
 
 

@@ -29,7 +29,7 @@ from pa10_msgs_py import names
 from pa10_msgs_py.conversions import fill_joint_state, matrix_to_pose, pose_to_matrix
 from pa10_msgs_py.msg import KinematicState
 from pa10_msgs_py.srv import SolveIK
-from pa10_msgs_py.testing import RosHarness
+from pa10_msgs_py.testing import RosHarness, WaitTimeout
 
 pytestmark = pytest.mark.integration
 
@@ -46,6 +46,22 @@ def request(T=None, mode=SolveIK.Request.FIXED, psi=0.0, configuration=-1, seed=
     return r
 
 
+def wait_until_serving(ros, cli, attempts=5):
+    """Wait for the service and for a first answer.
+
+    ``wait_for_service`` only proves that the server's request reader matched ours; under load its
+    response writer may not have matched our response reader yet, and Fast DDS then drops that
+    first response. So the first (harmless) request is retried with a bound.
+    """
+    ros.wait_for_service(cli, timeout=20.0)
+    for _ in range(attempts):
+        try:
+            return ros.call(cli, request(np.eye(4)), timeout=3.0)
+        except WaitTimeout:
+            continue
+    raise WaitTimeout(f'solve_ik gave no answer to {attempts} requests')
+
+
 def test_codes_equal_the_service_constants():
     R = SolveIK.Response
     assert [R.OK, R.UNREACHABLE, R.JOINT_LIMITS, R.SINGULAR, R.INVALID_INPUT] == [int(c) for c in IKCode]
@@ -55,7 +71,7 @@ def test_solve_ik_modes_and_every_error_code():
     with RosHarness() as ros:
         ros.run('pa10_kinematics', 'ik_service')
         cli = ros.client(SolveIK, names.SOLVE_IK)
-        ros.wait_for_service(cli, timeout=20.0)
+        wait_until_serving(ros, cli)
         T = fk(Q0)
         psi0, gc0 = arm_angle(Q0), global_configuration(Q0)
 
@@ -164,7 +180,7 @@ def test_model_preset_length_override_and_tool_offset_parameters():
     with RosHarness() as ros:
         ros.run('pa10_kinematics', 'ik_service', parameters=params)
         cli = ros.client(SolveIK, names.SOLVE_IK)
-        ros.wait_for_service(cli, timeout=20.0)
+        wait_until_serving(ros, cli)
         T_tcp = fk(Q0, model) @ tool
         gc = global_configuration(Q0)
         r = ros.call(cli, request(T_tcp, psi=arm_angle(Q0, model), configuration=configuration_index(gc), seed=Q0))
