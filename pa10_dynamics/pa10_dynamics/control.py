@@ -424,6 +424,14 @@ class ComputedTorqueController:
         if self._q is not None and self._fault is None:
             self._enter_fault(Status.INVALID_HOLD)
 
+    @property
+    def measurement_time(self) -> float | None:
+        """Stamp of the newest valid state on the reference clock [s] (``None`` before the first).
+
+        The controller's notion of "now": references are evaluated at the time the state describes.
+        """
+        return None if self._q is None else self._t_meas
+
     def current_reference(self, t: float) -> np.ndarray | None:
         """``(3, 7)`` reference (position, velocity, acceleration) at ``t``, or ``None``."""
         return None if self._reference is None else self._reference.sample(t)

@@ -260,7 +260,10 @@ class ComputedTorqueNode(Node):
             self._latest_state = (q, qd, stamp, t_recv)
 
     def _on_reference(self, msg: JointTrajectory) -> None:
-        now = self.get_clock().now().nanoseconds * 1e-9
+        # "Now" on the reference clock is the stamp of the newest state (the measurement clock; the
+        # driver's wall clock, or a simulation's clock); the node clock before the first state.
+        t_meas = self.controller.measurement_time
+        now = self.get_clock().now().nanoseconds * 1e-9 if t_meas is None else t_meas
         start = time_to_sec(msg.header.stamp) or now
         try:
             ref = reference_from_msg(msg, start, self.model.q_min, self.model.q_max)
@@ -322,14 +325,15 @@ class ComputedTorqueNode(Node):
         if st is not None:
             ctl.update_state(*st)
         if ref is not None:
-            how = ctl.set_reference(ref, max(self._ref_receipt, ctl._t_meas))
+            t_meas = ctl.measurement_time
+            how = ctl.set_reference(ref, self._ref_receipt if t_meas is None else t_meas)
             if how == 'refused':
                 self.get_logger().warning('reference refused: a fault hold is active; send it again once '
                                           'joint_states are valid')
         out = ctl.step(t0)
         if out.tau is not None:
             cmd = self._cmd
-            cmd.header.stamp = _stamp_msg(ctl._t_meas, cmd.header.stamp)
+            cmd.header.stamp = _stamp_msg(ctl.measurement_time, cmd.header.stamp)
             cmd.effort = out.tau
             self.pub.publish(cmd)
         self._last_error = out.error
