@@ -140,7 +140,9 @@ class ArmPhysics:
             raise ValueError(f'dt must be a finite number > 0, got {dt!r}')
         pin = self._pin
         mode = np.asarray(command.mode, dtype=int).reshape(N_AXES)
-        value = np.nan_to_num(np.asarray(command.value, dtype=float).reshape(N_AXES))
+        value = np.asarray(command.value, dtype=float).reshape(N_AXES)
+        if not np.isfinite(value).all():
+            value = np.nan_to_num(value, nan=0.0, posinf=0.0, neginf=0.0)
         servo_on = np.asarray(command.servo_on, dtype=bool).reshape(N_AXES)
         brake_on = np.asarray(command.brake_on, dtype=bool).reshape(N_AXES)
         locked = brake_on | ~servo_on
@@ -156,18 +158,15 @@ class ArmPhysics:
         self._integral[~speed] = 0.0
         # The inertia matrix and the servo gains change little within one call (a few ms): computed
         # once per call; the dynamics themselves (ABA or bias forces) every substep.
-        M = pin.crba(self.pmodel, self.pdata, self.q)
-        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        M = pin.crba(self.pmodel, self.pdata, self.q)  # upper triangle filled (the diagonal is right)
         # PI velocity loop with gravity feed-forward; gains scale with the axis inertia M_ii
         # (K_p = ω M_ii, K_i = ω² M_ii / 4: a critically damped double pole at ω/2).
         kp = self.velocity_loop_gain * np.diag(M)
         ki = 0.25 * self.velocity_loop_gain * kp
         i_lim = self._tau_max / ki  # anti-windup: the integral part alone stays within the limit
         speed_f = speed.astype(float)
-        if any_locked and any_free:
-            m_ff = M[np.ix_(free, free)]
-            m_lf = M[np.ix_(locked, free)]
-        tau_max, fric = self._tau_max, self.viscous_friction
+        M = np.triu(M) + np.triu(M, 1).T  # symmetric, for the restricted equations
+        tau_max, fric, v_max = self._tau_max, self.viscous_friction, self._v_max
         q, qd, integral = self.q, self.qd, self._integral
         tau = tau_cmd
         for _ in range(n):
@@ -180,23 +179,34 @@ class ArmPhysics:
             applied = tau - fric * qd
             if not any_locked:
                 qdd = pin.aba(self.pmodel, self.pdata, q, qd, applied)
+                held = locked
             else:
-                qdd = np.zeros(N_AXES)
-                nle = pin.nonLinearEffects(self.pmodel, self.pdata, q, qd)
-                tau = tau.copy()
-                if any_free:
-                    qdd[free] = np.linalg.solve(m_ff, applied[free] - nle[free])
-                    tau[locked] = m_lf @ qdd[free] + nle[locked]
-                else:
-                    tau[locked] = nle[locked]
+                held = locked
+                qdd = self._restricted(M, q, qd, applied, held)
+            if any_speed:
+                # The servo's speed limiter: a speed-mode axis at its maximum speed is held at that
+                # speed (q̈ = 0, a constraint like a brake), even when a saturated neighbour's
+                # coupling torque drives it; the others see the constraint's reaction.
+                sat = speed & (np.abs(qd + h * qdd) > v_max) & (qdd * qd > 0)
+                if sat.any():
+                    held = locked | sat
+                    qdd = self._restricted(M, q, qd, applied, held)
+                    qd = np.where(sat, np.clip(qd, -v_max, v_max), qd)
+            if held.any():
+                # Torque the locked / speed-limited axes actually carry (reported as effort).
+                free_now = ~held
+                nle = self._nle
+                tau = np.array(tau, dtype=float)
+                tau[held] = M[np.ix_(held, free_now)] @ qdd[free_now] + nle[held]
             qd = qd + h * qdd
             if any_locked:
                 qd[locked] = 0.0
             q = q + h * qd
             # Hard stops: clip the angle and remove the velocity into the limit.
-            if (q > self._q_max).any() or (q < self._q_min).any():
-                qd[(q >= self._q_max) & (qd > 0)] = 0.0
-                qd[(q <= self._q_min) & (qd < 0)] = 0.0
+            if ((q > self._q_max) | (q < self._q_min)).any():
+                stop = ((q >= self._q_max) & (qd > 0)) | ((q <= self._q_min) & (qd < 0))
+                qd[stop] = 0.0
+                integral = np.where(stop, 0.0, integral)  # no wind-up against the stop
                 q = np.minimum(np.maximum(q, self._q_min), self._q_max)
         self.q, self.qd, self.tau, self._integral = q, qd, np.array(tau, dtype=float), integral
         self.time += dt
@@ -204,6 +214,16 @@ class ArmPhysics:
         self._brake = locked.copy()
         self._state = self._make_state()
         return self._state
+
+    def _restricted(self, M: np.ndarray, q: np.ndarray, qd: np.ndarray, applied: np.ndarray,
+                    held: np.ndarray) -> np.ndarray:
+        """Accelerations with q̈ = 0 on the ``held`` axes: ``M_ff q̈_f = τ_f − h_f`` (sets ``_nle``)."""
+        self._nle = nle = np.array(self._pin.nonLinearEffects(self.pmodel, self.pdata, q, qd))
+        qdd = np.zeros(N_AXES)
+        free = ~held
+        if free.any():
+            qdd[free] = np.linalg.solve(M[np.ix_(free, free)], applied[free] - nle[free])
+        return qdd
 
     def _make_state(self) -> ArmState:
         pos = self.q.copy()

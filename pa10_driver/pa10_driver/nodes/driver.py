@@ -1,0 +1,350 @@
+"""The ``driver`` node: the only node that talks to the arm.
+
+Thin layer over the core: parameters from :data:`SCHEMA`, message conversion with
+:mod:`pa10_msgs_py.conversions`, names and QoS from :mod:`pa10_msgs_py.names`. The 2 ms servo loop
+runs on its own thread (:class:`pa10_driver.servo_loop.ServoLoop`); the callbacks here only validate
+and store into the controller under the loop lock, and the timers publish the loop's latest snapshot.
+
+Publishes ``joint_states`` (sensor_msgs/JointState, ``state_rate``), ``driver_state``
+(pa10_msgs_py/DriverState), ``/diagnostics`` (~1 Hz) and ``robot_description`` (latched).
+Subscribes ``command/position``, ``command/velocity``, ``command/effort`` (sensor_msgs/JointState,
+the named joints' position / velocity / effort field) and ``joint_trajectory``
+(trajectory_msgs/JointTrajectory). Services ``set_mode`` (pa10_msgs_py/SetMode), ``enable``,
+``disable``, ``estop``, ``reset`` (std_srvs/Trigger).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from pa10_driver.arcnet.params import ARCNET_PARAMS
+from pa10_driver.backend import BackendError
+from pa10_driver.backends import BACKEND_NAMES, make_backend
+from pa10_driver.controller import CommandRefused, Controller, ControllerConfig, Mode
+from pa10_driver.servo_loop import ServoLoop
+from pa10_kinematics import available_presets, load_model
+from pa10_kinematics.urdf import urdf_string
+from pa10_msgs_py import names
+from pa10_msgs_py.conversions import MessageError, duration_to_sec, finite_vector, joint_field, joint_indices
+from pa10_msgs_py.msg import DriverState
+from pa10_msgs_py.params import Param, declare, values
+from pa10_msgs_py.srv import SetMode
+
+_READY = [float(v) for v in load_model().ready_pose]
+
+#: The driver's parameters (style.md 5). Live-changeable: command_timeout, limit_margin, position_gain.
+SCHEMA: tuple[Param, ...] = (
+    Param('backend', 'sim', 'arm backend', read_only=True, choices=BACKEND_NAMES),
+    Param('model_preset', 'pa10_7c', 'robot model preset (pa10_kinematics config)', read_only=True,
+          choices=tuple(available_presets())),
+    Param('initial_positions', _READY, 'initial joint angles of the simulated arm (default the ready pose)',
+          'rad', (-4.5, 4.5), read_only=True),
+    Param('state_rate', 500.0, 'joint_states publish rate', 'Hz', (1.0, 1000.0), read_only=True),
+    Param('driver_state_rate', 10.0, 'driver_state publish rate', 'Hz', (0.1, 100.0), read_only=True),
+    Param('diagnostics_rate', 1.0, '/diagnostics publish rate', 'Hz', (0.1, 10.0), read_only=True),
+    Param('cycle_period', 0.002, 'servo loop period (the PA10 controller cycle)', 's', (0.0005, 0.02),
+          read_only=True),
+    Param('command_timeout', 0.1, 'a velocity/effort stream older than this stops the arm', 's', (0.005, 10.0)),
+    Param('limit_margin', 0.05, 'zone before each position limit: targets clamped to it, speeds scaled down',
+          'rad', (0.001, 0.5)),
+    Param('position_gain', 20.0, 'position loop gain K_p (speed = qd_ref + K_p (q_ref - q))', '1/s',
+          (0.1, 200.0)),
+    Param('start_enabled', True, 'release the brakes at start (servo power on)', read_only=True),
+    Param('freeze_gc', True, 'gc.freeze() start-up objects before the servo loop starts', read_only=True),
+    # --- sim backend ---------------------------------------------------------------------------
+    Param('sim.integration_dt', 0.0005, 'largest physics substep (>= 1 kHz)', 's', (1e-5, 1e-3), read_only=True),
+    Param('sim.velocity_loop_gain', 300.0, 'bandwidth of the simulated servo velocity loop', '1/s',
+          (1.0, 1000.0), read_only=True),
+    Param('sim.viscous_friction', [0.0] * 7, 'viscous friction per joint (one value: all joints)', 'N·m·s/rad',
+          (0.0, 100.0), read_only=True),
+    Param('sim.position_noise_std', 0.0, 'angle sensor noise (standard deviation)', 'rad', (0.0, 0.01),
+          read_only=True),
+    Param('sim.velocity_noise_std', 0.0, 'speed sensor noise (standard deviation)', 'rad/s', (0.0, 0.1),
+          read_only=True),
+    Param('sim.seed', 0, 'seed of the sensor noise', '', (0, 2**31 - 1), read_only=True),
+    # --- arcnet backend: the ARCNET part of issue 4 adds its Param rows here ---------------------
+    *ARCNET_PARAMS,
+)
+
+_LIVE = ('command_timeout', 'limit_margin', 'position_gain')
+
+
+class DriverNode(Node):
+    """The PA10 driver node (see the module docstring).
+
+    Raises:
+        BackendError: the backend cannot be created or opened.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__('pa10_driver', **kwargs)
+        declare(self, SCHEMA)
+        self.cfg = values(self, SCHEMA)
+        self.model = load_model(self.cfg['model_preset'])
+        self.joint_names = tuple(self.model.joint_names)
+        n = len(self.joint_names)
+        if len(self.cfg['initial_positions']) != n:
+            raise BackendError(f'initial_positions: expected {n} values, got {len(self.cfg["initial_positions"])}')
+        ccfg = ControllerConfig(cycle_period=self.cfg['cycle_period'], command_timeout=self.cfg['command_timeout'],
+                                limit_margin=self.cfg['limit_margin'], position_gain=self.cfg['position_gain'])
+        self.controller = Controller(self.model, ccfg, enabled=self.cfg['start_enabled'])
+        self.backend = make_backend(self.cfg['backend'], self.model, self.cfg)
+        self.loop = ServoLoop(self.backend, self.controller, self.cfg['cycle_period'],
+                              freeze_gc=self.cfg['freeze_gc'])
+        self.add_post_set_parameters_callback(self._on_params_set)
+
+        self.pub_js = self.create_publisher(JointState, names.JOINT_STATES, names.STATE_QOS)
+        self.pub_ds = self.create_publisher(DriverState, names.DRIVER_STATE, names.STATE_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, names.DIAGNOSTICS, 10)
+        self.pub_desc = self.create_publisher(String, names.ROBOT_DESCRIPTION, names.LATCHED_QOS)
+        self.pub_desc.publish(String(data=urdf_string(self.model)))
+
+        self.create_subscription(JointState, names.COMMAND_POSITION, self._on_position, names.COMMAND_QOS)
+        self.create_subscription(JointState, names.COMMAND_VELOCITY, self._on_velocity, names.COMMAND_QOS)
+        self.create_subscription(JointState, names.COMMAND_EFFORT, self._on_effort, names.COMMAND_QOS)
+        self.create_subscription(JointTrajectory, names.JOINT_TRAJECTORY, self._on_trajectory, names.TRAJECTORY_QOS)
+        self.create_service(SetMode, names.SET_MODE, self._srv_set_mode)
+        self.create_service(Trigger, names.ENABLE, self._trigger(Controller.enable, 'enabled'))
+        self.create_service(Trigger, names.DISABLE, self._trigger(Controller.disable, 'disabled: brakes on'))
+        self.create_service(Trigger, names.ESTOP, self._trigger(Controller.estop, 'e-stop latched: brakes on'))
+        self.create_service(Trigger, names.RESET, self._trigger(Controller.reset, 'latches cleared; call enable'))
+
+        self._js = JointState()
+        self._js.name = list(self.joint_names)
+        self._last_cycle = -1
+        self.loop.start()
+        self.create_timer(1.0 / self.cfg['state_rate'], self._publish_joint_states)
+        self.create_timer(1.0 / self.cfg['driver_state_rate'], self._publish_driver_state)
+        self.create_timer(1.0 / self.cfg['diagnostics_rate'], self._publish_diagnostics)
+        self.get_logger().info(
+            f'driver up: backend {self.backend.name}, preset {self.model.name}, cycle '
+            f'{self.cfg["cycle_period"] * 1e3:.1f} ms, joint_states {self.cfg["state_rate"]:.0f} Hz, '
+            f'{"enabled" if self.cfg["start_enabled"] else "disabled (call enable)"}')
+
+    # ------------------------------------------------------------------------------- parameters
+    def _on_params_set(self, params: list) -> SetParametersResult:
+        live = {p.name: p.value for p in params if p.name in _LIVE}
+        if live:
+            with self.loop.locked() as c:
+                for k, v in live.items():
+                    setattr(c.config, k, float(v))
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------------------- commands
+    def _reject(self, reason: str) -> None:
+        with self.loop.locked() as c:
+            c.refuse(reason)
+        self.get_logger().warning(f'command refused: {reason}', throttle_duration_sec=1.0)
+
+    def _store(self, fn, *args: Any) -> None:
+        try:
+            with self.loop.locked() as c:
+                fn(c, *args)
+        except CommandRefused as exc:
+            self.get_logger().warning(f'command refused: {exc}', throttle_duration_sec=1.0)
+
+    def _joint_command(self, msg: JointState, field: str, fn, timed: bool) -> None:
+        try:
+            idx, vals = joint_field(msg, field, self.joint_names)
+        except MessageError as exc:
+            self._reject(f'{field} command: {exc}')
+            return
+        except Exception as exc:  # noqa: BLE001 - a client's message must never end the node
+            self._reject(f'{field} command: {type(exc).__name__}: {exc}')
+            return
+        if len(idx) == 0:
+            self._reject(f'{field} command: no joints')
+            return
+        if timed:
+            self._store(fn, idx, vals, time.monotonic())
+        else:
+            self._store(fn, idx, vals)
+
+    def _on_position(self, msg: JointState) -> None:
+        self._joint_command(msg, 'position', Controller.command_position, timed=False)
+
+    def _on_velocity(self, msg: JointState) -> None:
+        self._joint_command(msg, 'velocity', Controller.command_velocity, timed=True)
+
+    def _on_effort(self, msg: JointState) -> None:
+        self._joint_command(msg, 'effort', Controller.command_effort, timed=True)
+
+    def _on_trajectory(self, msg: JointTrajectory) -> None:
+        try:
+            idx = joint_indices(msg.joint_names, self.joint_names)
+            k = len(idx)
+            if k == 0 and msg.points:
+                raise MessageError('no joint names')
+            times = np.array([duration_to_sec(p.time_from_start) for p in msg.points], dtype=float)
+            pos = np.array([finite_vector(p.positions, k, f'points[{i}].positions')
+                            for i, p in enumerate(msg.points)]).reshape(len(msg.points), k)
+            with_vel = [len(p.velocities) > 0 for p in msg.points]
+            vel = None
+            if any(with_vel):
+                if not all(with_vel):
+                    raise MessageError('velocities given for some points but not all')
+                vel = np.array([finite_vector(p.velocities, k, f'points[{i}].velocities')
+                                for i, p in enumerate(msg.points)]).reshape(len(msg.points), k)
+        except MessageError as exc:
+            self._reject(f'trajectory: {exc}')
+            return
+        except Exception as exc:  # noqa: BLE001 - a client's message must never end the node
+            self._reject(f'trajectory: {type(exc).__name__}: {exc}')
+            return
+        self._store(Controller.command_trajectory, idx, times, pos, vel)
+
+    # ------------------------------------------------------------------------------- services
+    def _srv_set_mode(self, request: SetMode.Request, response: SetMode.Response) -> SetMode.Response:
+        with self.loop.locked() as c:
+            try:
+                c.request_mode(request.mode)
+                response.success = True
+                response.message = f'mode {Mode(request.mode).name}'
+            except CommandRefused as exc:
+                response.success = False
+                response.message = str(exc)
+            response.mode = int(c.effective_mode)
+        return response
+
+    def _trigger(self, fn, ok_message: str):
+        def callback(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+            with self.loop.locked() as c:
+                try:
+                    fn(c)
+                    response.success, response.message = True, ok_message
+                except CommandRefused as exc:
+                    response.success, response.message = False, str(exc)
+            return response
+        return callback
+
+    # ------------------------------------------------------------------------------- publishing
+    def _publish_joint_states(self) -> None:
+        snap = self.loop.snapshot
+        if snap is None or snap.cycle == self._last_cycle:
+            return
+        self._last_cycle = snap.cycle
+        js = self._js
+        sec, nsec = divmod(snap.wall_time_ns, 1_000_000_000)
+        js.header.stamp.sec, js.header.stamp.nanosec = sec, nsec
+        js.position = snap.state.position.tolist()
+        js.velocity = snap.state.velocity.tolist()
+        js.effort = snap.state.effort.tolist()
+        self.pub_js.publish(js)
+
+    def driver_state(self) -> DriverState:
+        """Build the DriverState message from the loop's snapshot, statistics and counters."""
+        snap = self.loop.snapshot
+        stats = self.loop.stats()
+        msg = DriverState()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.backend = self.backend.name
+        with self.loop.locked() as c:
+            msg.mode = int(c.mode)
+            msg.enabled = bool(c.enabled and not c.brakes_engaged)
+            msg.estop_latched = bool(c.estop_latched)
+            msg.fault = bool(c.fault_latched)
+            msg.fault_message = c.fault_message
+            msg.command_timed_out = bool(c.command_timed_out)
+            msg.trajectory_active = bool(c.trajectory_active)
+            k = c.counters
+            msg.commands_accepted, msg.commands_rejected = k.commands_accepted, k.commands_rejected
+            msg.commands_wrong_mode, msg.commands_clamped = k.commands_wrong_mode, k.commands_clamped
+            msg.command_timeouts, msg.last_rejection = k.command_timeouts, k.last_rejection
+            margin = c.config.limit_margin
+        if snap is not None:
+            s = snap.state
+            msg.brakes_engaged = bool(np.any(s.brake_on))
+            msg.alarm_codes = [int(v) & 0xFFFF for v in s.alarm_codes]
+            msg.comm_alarm_code = int(s.comm_alarm_code) & 0xFFFF
+            near = ~self.model.within_limits(s.position, margin)
+            msg.at_limit = [bool(v) for v in (np.asarray(s.at_limit, dtype=bool) | near)]
+        msg.cycles, msg.missed_cycles = stats.cycles, stats.missed_cycles
+        msg.max_consecutive_missed = stats.max_consecutive_missed
+        msg.period_target, msg.period_mean = stats.period_target, stats.period_mean
+        msg.period_p99, msg.period_max = stats.period_p99, stats.period_max
+        msg.compute_mean = stats.compute_mean
+        return msg
+
+    def _publish_driver_state(self) -> None:
+        self.pub_ds.publish(self.driver_state())
+
+    def _publish_diagnostics(self) -> None:
+        ds = self.driver_state()
+        st = DiagnosticStatus(name='pa10_driver: arm', hardware_id=f'pa10/{ds.backend}')
+        if ds.fault or ds.estop_latched:
+            st.level, st.message = DiagnosticStatus.ERROR, ds.fault_message or 'e-stop latched'
+        elif ds.max_consecutive_missed >= 3 or ds.command_timed_out:
+            st.level = DiagnosticStatus.WARN
+            st.message = 'command stream timed out' if ds.command_timed_out else 'servo loop missed 3 cycles in a row'
+        else:
+            st.level, st.message = DiagnosticStatus.OK, f'mode {Mode(ds.mode).name}'
+        kv = {
+            'mode': Mode(ds.mode).name, 'enabled': ds.enabled, 'brakes_engaged': ds.brakes_engaged,
+            'cycles': ds.cycles, 'missed_cycles': ds.missed_cycles,
+            'max_consecutive_missed': ds.max_consecutive_missed,
+            'period_mean_ms': f'{ds.period_mean * 1e3:.3f}', 'period_p99_ms': f'{ds.period_p99 * 1e3:.3f}',
+            'period_max_ms': f'{ds.period_max * 1e3:.3f}', 'compute_mean_ms': f'{ds.compute_mean * 1e3:.3f}',
+            'commands_accepted': ds.commands_accepted, 'commands_rejected': ds.commands_rejected,
+            'commands_wrong_mode': ds.commands_wrong_mode, 'command_timeouts': ds.command_timeouts,
+        }
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in kv.items()]
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = ds.header.stamp
+        self.pub_diag.publish(arr)
+
+    def destroy_node(self) -> None:
+        """Stop the servo loop (brakes on, backend closed), then destroy the node."""
+        self.loop.stop()
+        super().destroy_node()
+
+
+def _executor():
+    """The executor of the node: the SingleThreadedExecutor.
+
+    toolchain.md measured ``rclpy.experimental.EventsExecutor`` far better at 500 Hz, but with this
+    node (a busy servo thread beside it) it published no timer output and ignored SIGINT in trials,
+    so the driver stays on the default executor.
+    """
+    return SingleThreadedExecutor()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run pa10_driver driver``."""
+    rclpy.init(args=args)
+    node = None
+    executor = None
+    code = 0
+    try:
+        node = DriverNode()
+        executor = _executor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except BackendError as exc:
+        sys.stderr.write(f'pa10_driver: cannot start: {exc}\n')
+        code = 1
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())
