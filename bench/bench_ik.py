@@ -27,14 +27,13 @@ import argparse
 import json
 import math
 import os
-import statistics
 import sys
 import time
 
 import numpy as np
+from pa10_kinematics.ik import MAX_LIMIT_MARGIN, NEAREST_TO_SEED, solve_ik
 
 from pa10_kinematics import arm_angle, fk, global_configuration, ik, ik_batch, ik_batch_all, load_model, wrist_centre
-from pa10_kinematics.ik import ALL_CONFIGURATIONS, MAX_LIMIT_MARGIN, NEAREST_TO_SEED, solve_ik
 
 
 def random_poses(model, n, rng):
@@ -112,14 +111,14 @@ def bench_pinocchio(model, qs, Ts, rng):
     data = pm.createData()
     fid = pm.getFrameId(model.flange_frame)
     # the pinocchio model must be our FK
-    for q, T in zip(qs[:20], Ts[:20]):
+    for q, T in zip(qs[:20], Ts[:20], strict=False):
         pin.framesForwardKinematics(pm, data, q)
         assert np.allclose(data.oMf[fid].homogeneous, T, atol=1e-9), 'pinocchio model disagrees with fk'
     out = {}
     for label, starts in (('cold', [model.ready_pose.copy() for _ in qs]),
                           ('warm', [q + rng.normal(0.0, 0.05, 7) for q in qs])):
         times, ok, conv, iters = [], [], [], []
-        for q_start, T in zip(starts, Ts):
+        for q_start, T in zip(starts, Ts, strict=False):
             oMdes = pin.SE3(T[:3, :3].copy(), T[:3, 3].copy())
             t0 = time.perf_counter()
             q, converged, it = pinocchio_dls(pin, pm, data, fid, oMdes, np.asarray(q_start, dtype=float))
@@ -143,17 +142,17 @@ def bench_analytic(model, qs, Ts, rng):
     psis = [arm_angle(q, model) for q in qs]
     gcs = [global_configuration(q) for q in qs]
     # warm-up
-    for T, p, g in zip(Ts[:50], psis, gcs):
+    for T, p, g in zip(Ts[:50], psis, gcs, strict=False):
         ik(T, p, g, model=model)
     times, ok = [], []
-    for T, p, g in zip(Ts, psis, gcs):
+    for T, p, g in zip(Ts, psis, gcs, strict=False):
         t0 = time.perf_counter()
         q = ik(T, p, g, model=model)
         times.append(time.perf_counter() - t0)
         ok.append(pose_error(fk(q, model), T) < 1e-9)
     out['ik_fixed'] = stats(times, ok)
     times = []
-    for T, p in zip(Ts, psis):
+    for T, p in zip(Ts, psis, strict=False):
         t0 = time.perf_counter()
         from pa10_kinematics import ik_all
 
@@ -164,7 +163,7 @@ def bench_analytic(model, qs, Ts, rng):
                          ('warm', [q + rng.normal(0.0, 0.05, 7) for q in qs])):
         for mode, name in ((NEAREST_TO_SEED, 'nearest_to_seed'), (MAX_LIMIT_MARGIN, 'max_limit_margin')):
             times, ok = [], []
-            for T, s in zip(Ts, seeds):
+            for T, s in zip(Ts, seeds, strict=False):
                 t0 = time.perf_counter()
                 try:
                     r = solve_ik(T, mode, 0.0, -1, s, model)
@@ -203,10 +202,11 @@ def bench_batch(model, n, rng):
 def bench_service(qs, Ts, calls):
     import threading
 
-    from pa10_msgs_py import names
     from pa10_msgs_py.conversions import matrix_to_pose
-    from pa10_msgs_py.srv import SolveIK
     from pa10_msgs_py.testing import RosHarness
+
+    from pa10_msgs_py import names
+    from pa10_msgs_py.srv import SolveIK
 
     out = {}
     with RosHarness() as ros:
@@ -231,7 +231,7 @@ def bench_service(qs, Ts, calls):
                 done = threading.Event()
                 t0 = time.perf_counter()
                 fut = cli.call_async(req)
-                fut.add_done_callback(lambda _f: done.set())
+                fut.add_done_callback(lambda _f, ev=done: ev.set())
                 if not done.wait(5.0):
                     cli.remove_pending_request(fut)
                     lost += 1
@@ -282,8 +282,9 @@ def main(argv=None) -> int:
     for name, s in rows:
         print(f'{name:44s} {100 * s["success"]:7.1f}% {s["median_us"]:9.1f}us {s["p99_us"]:9.1f}us')
     if 'cold' in p:
-        print(f'  (pinocchio converged: cold {100 * p["cold"]["converged"]:.1f}%, warm {100 * p["warm"]["converged"]:.1f}%;'
-              f' median iterations cold {p["cold"]["median_iterations"]:.0f}, warm {p["warm"]["median_iterations"]:.0f};'
+        pc, pw = p['cold'], p['warm']
+        print(f'  (pinocchio converged: cold {100 * pc["converged"]:.1f}%, warm {100 * pw["converged"]:.1f}%;'
+              f' median iterations cold {pc["median_iterations"]:.0f}, warm {pw["median_iterations"]:.0f};'
               f' model from {p["model_source"]})')
         for lab in ('cold', 'warm'):
             ratio = p[lab]['median_us'] / a['ik_fixed']['median_us']

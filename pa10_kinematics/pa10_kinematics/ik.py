@@ -88,10 +88,10 @@ class _K:
         self.two_se_ew = 2.0 * self.d_se * self.d_ew
         self.lo = tuple(float(v) for v in m.q_min)
         self.hi = tuple(float(v) for v in m.q_max)
-        self.mid = tuple(0.5 * (a + b) for a, b in zip(self.lo, self.hi))
-        self.half = tuple(0.5 * (b - a) for a, b in zip(self.lo, self.hi))
+        self.mid = tuple(0.5 * (a + b) for a, b in zip(self.lo, self.hi, strict=True))
+        self.half = tuple(0.5 * (b - a) for a, b in zip(self.lo, self.hi, strict=True))
         #: Joints whose range covers a full turn: every angle has a representative inside.
-        self.wide = tuple(b - a >= TWO_PI for a, b in zip(self.lo, self.hi))
+        self.wide = tuple(b - a >= TWO_PI for a, b in zip(self.lo, self.hi, strict=True))
 
 
 _K_CACHE: dict[int, _K] = {}
@@ -405,7 +405,7 @@ def _coefficients(G: _Geo, g4: int, K: _K) -> list[tuple[float, float, float]]:
     Qa = _quantities(*G.a, s4, G, K)
     Qb = _quantities(*G.b, s4, G, K)
     Qc = _quantities(*G.c, s4, G, K)
-    return [(qa - q0, qb - q0, qc) for q0, qa, qb, qc in zip(Q0, Qa, Qb, Qc)]
+    return [(qa - q0, qb - q0, qc) for q0, qa, qb, qc in zip(Q0, Qa, Qb, Qc, strict=True)]
 
 
 def _roots(al: float, be: float, ga: float, out: list[float]) -> None:
@@ -498,7 +498,7 @@ class _Curves:
         for k, r in enumerate(roots_per):
             if r:
                 ext = r + [r[0] + TWO_PI]
-                mids[k, :len(r)] = [0.5 * (a + b) for a, b in zip(ext[:-1], ext[1:])]
+                mids[k, :len(r)] = [0.5 * (a + b) for a, b in zip(ext[:-1], ext[1:], strict=True)]
         feas = self.margins(gcs, mids) >= 0.0
         return [_arcs(r, feas[k]) for k, r in enumerate(roots_per)]
 
@@ -521,7 +521,7 @@ class _Curves:
             best = np.where(better, cand[rows, k], best)
             best_m = np.where(better, mc[rows, k], best_m)
             h *= _ZOOM[1] - _ZOOM[0]
-        return [(math.remainder(float(p), TWO_PI), float(v)) for p, v in zip(best, best_m)]
+        return [(math.remainder(float(p), TWO_PI), float(v)) for p, v in zip(best, best_m, strict=True)]
 
 
 _GRID = np.linspace(-math.pi, math.pi, 181)[:-1]
@@ -742,7 +742,7 @@ def ik_nearest(T: object, seed: object, psi: float | None = None, gc: Sequence[i
         except IKError as e:
             last_err = e
             continue
-        dist = math.fsum((a - b) ** 2 for a, b in zip(q, ref))
+        dist = math.fsum((a - b) ** 2 for a, b in zip(q, ref, strict=True))
         if dist < best_d:
             best_d = dist
             best = IKSolution(g, ALL_CONFIGURATIONS.index(g), p, np.array(q))
@@ -843,11 +843,11 @@ def solve_ik(T: object, mode: int = FIXED, psi: float = 0.0, configuration: int 
     errors: list[IKError] = []
     if mode == MAX_LIMIT_MARGIN or (mode == NEAREST_TO_SEED and seed_psi is None):
         ivs = cur.intervals(gcs)
-        feas = [(g, iv) for g, iv in zip(gcs, ivs) if iv]
+        feas = [(g, iv) for g, iv in zip(gcs, ivs, strict=True) if iv]
         if feas:
-            for (g, iv), (p, _) in zip(feas, cur.best([f[0] for f in feas], [f[1] for f in feas])):
+            for (g, iv), (p, _) in zip(feas, cur.best([f[0] for f in feas], [f[1] for f in feas]), strict=True):
                 chosen[g] = (p, iv)
-        for g, iv in zip(gcs, ivs):
+        for g, iv in zip(gcs, ivs, strict=True):
             if not iv:
                 errors.append(IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the '
                                       'joint limits'))
@@ -863,7 +863,7 @@ def solve_ik(T: object, mode: int = FIXED, psi: float = 0.0, configuration: int 
                     need.append(g)  # move psi into this configuration's feasible set
                 else:
                     errors.append(e)
-        for g, iv in zip(need, cur.intervals(need) if need else ()):
+        for g, iv in zip(need, cur.intervals(need) if need else (), strict=True):
             if iv:
                 chosen[g] = (_clip_into(seed_psi, iv), iv)
             else:
@@ -883,7 +883,7 @@ def solve_ik(T: object, mode: int = FIXED, psi: float = 0.0, configuration: int 
         if mode == MAX_LIMIT_MARGIN and ref is None:
             score = -margin
         else:
-            score = math.fsum((a - b) ** 2 for a, b in zip(q, target))
+            score = math.fsum((a - b) ** 2 for a, b in zip(q, target, strict=True))
         if best is None or score < best[0]:
             best = (score, IKSolution(g, ALL_CONFIGURATIONS.index(g), p, np.array(q)), iv, margin)
     if best is None:

@@ -17,6 +17,7 @@ import numpy as np
 
 from pa10_kinematics.errors import IKCode, IKError
 from pa10_kinematics.ik import (
+    _K,
     ALL_CONFIGURATIONS,
     ELBOW_AXIS_TOL,
     ELBOW_TOL,
@@ -27,7 +28,6 @@ from pa10_kinematics.ik import (
     WRIST_TOL,
     _consts,
     _Geo,
-    _K,
     _quantities,
 )
 from pa10_kinematics.model import N_JOINTS, Pa10Model

@@ -21,10 +21,10 @@ import os
 import sys
 
 import numpy as np
-
-from pa10_kinematics import fk, load_model, rotation_error
 from pa10_kinematics.ik_batch import max_joint_step
 from pa10_kinematics.paths import EXPERIMENT_ARM_ANGLES, e1_circle, e1_joint_trajectory
+
+from pa10_kinematics import fk, load_model, rotation_error
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -36,7 +36,7 @@ def run(radius: float, model) -> list[dict]:
         _, q = e1_joint_trajectory(psi, radius, model=model)
         F = fk(q, model)
         dp = np.linalg.norm(F[:, :3, 3] - T[:, :3, 3], axis=1)
-        dr = np.array([np.linalg.norm(rotation_error(Td[:3, :3], Fa[:3, :3])) for Td, Fa in zip(T, F)])
+        dr = np.array([np.linalg.norm(rotation_error(Td[:3, :3], Fa[:3, :3])) for Td, Fa in zip(T, F, strict=False)])
         steps = np.abs(np.diff(q, axis=0)).max(axis=0)
         margin = np.minimum(q - model.q_min, model.q_max - q).min(axis=0)
         rows.append({
@@ -60,7 +60,7 @@ def plot(rows: list[dict], model, path: str) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.4), sharex=True, sharey=True)
-    for ax, r in zip(axes.ravel(), rows):
+    for ax, r in zip(axes.ravel(), rows, strict=False):
         for j in range(7):
             ax.plot(r['_t'], np.degrees(r['_q'][:, j]), lw=1.2, label=model.joint_names[j].replace('pa10_', ''))
         ax.set_title(f'psi = {r["psi_deg"]:.0f} deg  (max step {math.degrees(r["max_joint_step_rad"]):.2f} deg)',
@@ -98,7 +98,8 @@ def main() -> int:
           f' {"speed/limit":>11s} {"limit dist [deg]":>17s}')
     for r in clean:
         print(f'{r["radius_m"]:6.3f} {r["psi_deg"]:5.0f} {r["pos_err_max_mm"]:10.2e} / {r["pos_err_rms_mm"]:9.2e}'
-              f' {r["rot_err_max_deg"]:10.2e} / {r["rot_err_rms_deg"]:9.2e} {math.degrees(r["max_joint_step_rad"]):15.3f}'
+              f' {r["rot_err_max_deg"]:10.2e} / {r["rot_err_rms_deg"]:9.2e}'
+              f' {math.degrees(r["max_joint_step_rad"]):15.3f}'
               f' {r["max_joint_speed_fraction"]:11.2f} {r["min_limit_distance_deg"]:9.2f} ({r["limiting_joint"]})')
     print(f'wrote {os.path.relpath(out_dir, ROOT)}/ and docs/figures/e1_joint_angles.png')
     return 0

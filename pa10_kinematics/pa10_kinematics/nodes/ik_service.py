@@ -22,6 +22,8 @@ import sys
 
 import numpy as np
 import rclpy
+from pa10_msgs_py.conversions import MessageError, joint_state_arrays, matrix_to_pose, pose_to_matrix
+from pa10_msgs_py.params import Param, declare, values
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -31,9 +33,7 @@ from pa10_kinematics.ik import ARM_ANGLE_MODES, solve_ik
 from pa10_kinematics.model import LENGTH_NAMES, available_presets, load_model, pose_matrix
 from pa10_kinematics.state import NEAR_ELBOW, NEAR_SHOULDER, NEAR_WRIST, kinematic_summary
 from pa10_msgs_py import names
-from pa10_msgs_py.conversions import MessageError, joint_state_arrays, matrix_to_pose, pose_to_matrix
 from pa10_msgs_py.msg import KinematicState
-from pa10_msgs_py.params import Param, declare, values
 from pa10_msgs_py.srv import SolveIK
 
 SCHEMA: tuple[Param, ...] = (
