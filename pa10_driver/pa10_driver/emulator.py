@@ -754,6 +754,8 @@ class ControllerEmulator:
                 'alarms': self.alarms.tolist(),
                 'comm_alarm': int(self.comm_alarm),
                 'status_words': words.tolist(),
+                'command_words': self._command.words.tolist(),
+                'command_speed': self._command.speed.tolist(),
                 'comm_status': int(comm),
                 'stats': dict(self.stats),
                 'events': [t for _, t in self.events[-20:]],
