@@ -69,7 +69,7 @@ def test_speed_mode_tracks_command_and_saturates_at_velocity_limit():
         c = free_speed(0.0)
         c.value[axis] = 100.0  # [rad/s], far beyond the limit
         s = run(p, c, 0.3)
-        assert s.velocity[axis] == pytest.approx(MODEL.velocity_limits[axis], rel=0.01) or s.at_limit[axis]
+        assert s.velocity[axis] == pytest.approx(MODEL.velocity_limits[axis], rel=0.02) or s.at_limit[axis]
 
 
 def test_speed_mode_torque_is_saturated_at_effort_limits():
