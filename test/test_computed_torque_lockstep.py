@@ -4,8 +4,9 @@ The arm (:class:`pa10_dynamics.nodes.lockstep_arm.LockstepArm`: pinocchio ABA on
 :func:`pa10_kinematics.urdf.pinocchio_model`, RK4) keeps its own clock: it publishes ``joint_states``
 stamped with simulated time, waits for the ``command/effort`` computed from exactly that state (the
 node stamps each command with the state it used), integrates one 2 ms cycle with it, and repeats.
-The loop is therefore deterministic whatever the load of the machine, and the issue's tracking target (1e-3 rad, nominal model) is asserted strictly. It also checks that
-the node follows the clock of its measurements (references are stamped in simulated time).
+The loop is therefore deterministic whatever the load of the machine, and the issue's tracking
+target (1e-3 rad, nominal model) is asserted strictly. It also checks that the node follows the
+clock of its measurements (references are stamped in simulated time).
 test_computed_torque.py runs the same move on the real driver in real time.
 """
 

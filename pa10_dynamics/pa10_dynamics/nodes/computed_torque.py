@@ -7,8 +7,8 @@ Interfaces (names from :mod:`pa10_msgs_py.names`, relative to the node's namespa
   joints in any order; ``time_from_start`` strictly increasing; velocities and accelerations for
   every point or for none; ``header.stamp`` zero = start on receipt). References are evaluated at the
   stamps of the joint states, so the node follows the clock of its measurements (the driver's wall
-  clock, or a simulation's clock; "on receipt" means at the newest state's stamp). Points are interpolated by
-  quintic (with accelerations) or cubic Hermite polynomials. A new reference that does not start
+  clock, or a simulation's clock; "on receipt" means at the newest state's stamp). Points are
+  interpolated by quintic (with accelerations) or cubic Hermite polynomials. A new reference that does not start
   where the current reference is at the switch time is blended in over ``blend_time``.
 * publishes ``command/effort`` (``sensor_msgs/JointState``, efforts [N·m], every control cycle;
   ``header.stamp`` = the stamp of the joint state the torque was computed from) and
