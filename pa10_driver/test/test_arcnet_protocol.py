@@ -5,7 +5,6 @@ import struct
 
 import numpy as np
 import pytest
-
 from pa10_driver.arcnet import protocol as p
 
 

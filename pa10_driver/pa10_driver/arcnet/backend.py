@@ -76,7 +76,8 @@ class ArcnetConfig:
         stop_on_other_alarm: Set option bit 0x0010 on every axis (an alarm anywhere stops all).
         monitor_deadman: Set comm command bit 0x0008 (the controller monitors the dead-man switch).
         limit_horizon: Speed-mode guard: a speed that would pass a joint limit within this time is zeroed [s].
-        torque_limit_margin: Torque-mode guard: within this distance of a limit, torque towards it brakes the axis [rad].
+        torque_limit_margin: Torque-mode guard: within this distance of a limit [rad], torque towards
+            it brakes the axis.
         power_grace_cycles: Cycles an axis may report power off after servo-on was commanded.
     """
 
