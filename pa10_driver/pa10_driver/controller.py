@@ -112,6 +112,7 @@ class Controller:
         self.command_timed_out = False
         self.clear_alarms_requested = False
         self._missed_in_row = 0
+        self._fault_grace = 0
         self._pos_target = np.zeros(N_AXES)
         self._vel_target = np.zeros(N_AXES)
         self._vel_out = np.zeros(N_AXES)
@@ -179,6 +180,8 @@ class Controller:
         self.fault_message = ''
         self._missed_in_row = 0
         self.clear_alarms_requested = True
+        # The state of the next cycle was measured before the alarm clear reached the backend.
+        self._fault_grace = 1
         self._pending_mode = Mode.HOLD
 
     def _refuse_if_latched(self) -> None:
@@ -289,6 +292,7 @@ class Controller:
     def _fresh_stream(self, now: float) -> None:
         self._last_command_time = now
         self._holding = False
+        self.command_timed_out = False
         if self._stopping:
             self._stopping = False
             self.command_timed_out = False  # the speed ramp continues from where the stop was
@@ -381,6 +385,9 @@ class Controller:
             self._eff_active[:] = False
 
     def _check_fault(self, state: ArmState) -> None:
+        if self._fault_grace > 0:
+            self._fault_grace -= 1
+            return
         self._missed_in_row = self._missed_in_row + 1 if state.missed else 0
         reason = ''
         if state.fault:

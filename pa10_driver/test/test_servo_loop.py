@@ -1,0 +1,130 @@
+"""The servo loop: thread, cycle statistics, and the motion modes on the simulated arm."""
+
+import time
+
+import numpy as np
+import pytest
+
+from pa10_driver.controller import Controller, ControllerConfig, Mode
+from pa10_driver.mock_backend import MockBackend
+from pa10_driver.servo_loop import ServoLoop
+from pa10_driver.sim import SimBackend
+from pa10_kinematics import load_model
+
+MODEL = load_model()
+DT = 0.002  # [s]
+ALL = np.arange(7)
+
+
+def sim_loop(**cfg):
+    ctrl = Controller(MODEL, ControllerConfig(**cfg), enabled=True)
+    loop = ServoLoop(SimBackend(MODEL), ctrl, DT)
+    loop.open_for_test()
+    return loop, ctrl
+
+
+def run(loop, n):
+    snap = None
+    for _ in range(n):
+        snap = loop.step(DT)
+    return snap
+
+
+def test_thread_runs_cycles_and_reports_statistics():
+    backend = MockBackend(MODEL.ready_pose)
+    loop = ServoLoop(backend, Controller(MODEL, enabled=True), DT, freeze_gc=False)
+    loop.start()
+    try:
+        deadline = time.monotonic() + 10.0
+        while loop.stats().cycles < 100 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        stats = loop.stats()
+    finally:
+        loop.stop()
+    assert stats.cycles >= 100
+    assert stats.period_target == DT
+    assert 0.0 < stats.period_median < 10 * DT  # a loose bound: the machine is shared
+    assert stats.period_max >= stats.period_p99 >= stats.period_median
+    assert backend.closed and not loop.running
+    assert loop.snapshot.cycle >= 100
+
+
+def test_missed_cycle_accounting():
+    loop = ServoLoop(MockBackend(), Controller(MODEL), DT)
+    for p in [DT] * 5 + [3.5 * DT] + [DT] + [2.5 * DT, 4.2 * DT] + [DT]:
+        loop._n += 1
+        loop._record_period(p)
+    s = loop.stats()
+    # 3.5 T misses 2 slots; then 2.5 T (1) and 4.2 T (3) in a row make a run of 4
+    assert s.late_cycles == 3
+    assert s.missed_cycles == 6
+    assert s.max_consecutive_missed == 4
+    assert s.period_max == pytest.approx(4.2 * DT)
+
+
+def test_position_mode_one_radian_move_settles_below_1e_3():
+    loop, ctrl = sim_loop()
+    run(loop, 5)
+    ctrl.request_mode(Mode.POSITION)
+    run(loop, 1)
+    target = MODEL.ready_pose.copy()
+    target[0] += 1.0  # [rad]
+    target[3] -= 1.0
+    ctrl.command_position(ALL, target)
+    snap = run(loop, 1750)  # 3.5 s: the jerk-limited move takes ~1.6 s at 1 rad/s
+    err = np.abs(snap.state.position - target)
+    assert err.max() < 1e-3, err
+    assert np.all(np.abs(snap.state.velocity) < 1e-2)
+
+
+def test_trajectory_mode_reaches_waypoints_and_replaces_smoothly():
+    loop, ctrl = sim_loop()
+    run(loop, 2)
+    ctrl.request_mode(Mode.TRAJECTORY)
+    run(loop, 1)
+    q0 = MODEL.ready_pose
+    pts = np.array([q0 + 0.2, q0 + 0.4])
+    ctrl.command_trajectory(ALL, np.array([0.5, 1.0]), pts, None)
+    refs = []
+    for _ in range(250):
+        run(loop, 1)
+        refs.append(ctrl.gen.qd.copy())
+    assert ctrl.trajectory_active
+    # replace mid-motion: back to the start
+    ctrl.command_trajectory(np.array([0]), np.array([0.8]), np.array([[q0[0]]]), None)
+    for _ in range(1000):
+        run(loop, 1)
+        refs.append(ctrl.gen.qd.copy())
+    refs = np.array(refs)
+    # smooth: reference speed changes by at most a_max * dt per cycle (no velocity jump)
+    assert np.all(np.abs(np.diff(refs, axis=0)) <= MODEL.acceleration_limits * DT * 1.001 + 1e-9)
+    assert not ctrl.trajectory_active
+    final = loop.snapshot.state.position
+    assert final[0] == pytest.approx(q0[0], abs=2e-3)
+    assert final[1] == pytest.approx(q0[1] + 0.2, abs=0.25)  # other joints keep the old target (0.4)
+
+
+def test_velocity_and_effort_modes_move_the_simulated_arm():
+    loop, ctrl = sim_loop()
+    ctrl.request_mode(Mode.VELOCITY)
+    run(loop, 1)
+    q_start = loop.snapshot.state.position.copy()
+    for _ in range(250):
+        ctrl.command_velocity(np.array([0]), np.array([0.4]), time.monotonic())
+        loop.step(DT)
+    assert loop.snapshot.state.velocity[0] == pytest.approx(0.4, abs=0.01)
+    assert loop.snapshot.state.position[0] > q_start[0] + 0.1
+    ctrl.request_mode(Mode.EFFORT)
+    run(loop, 300)  # stops and holds
+    q_hold = loop.snapshot.state.position.copy()
+    import pinocchio as pin
+    pm = loop.backend.physics.pmodel
+    g = pin.computeGeneralizedGravity(pm, pm.createData(), q_hold)
+    tau = g.copy()
+    tau[0] += 2.0  # [N·m] on S1 (vertical axis): accelerates it
+    for _ in range(100):
+        ctrl.command_effort(ALL, tau, time.monotonic())
+        loop.step(DT)
+    s = loop.snapshot.state
+    assert s.velocity[0] > 0.02
+    np.testing.assert_allclose(s.effort[0], tau[0], rtol=1e-9)
