@@ -151,17 +151,17 @@ def _psi(psi: object) -> float:
     return v
 
 
-def _seed(seed: object) -> tuple[float, ...] | None:
+def _seed(seed: object, name: str = 'seed') -> tuple[float, ...] | None:
     if seed is None:
         return None
     try:
         s = tuple(float(v) for v in (seed.tolist() if isinstance(seed, np.ndarray) else seed))  # type: ignore[union-attr,attr-defined]
     except (TypeError, ValueError) as exc:
-        raise IKError(IKCode.INVALID_INPUT, f'seed: expected {N_JOINTS} joint values, got {seed!r}') from exc
+        raise IKError(IKCode.INVALID_INPUT, f'{name}: expected {N_JOINTS} joint values, got {seed!r}') from exc
     if len(s) != N_JOINTS:
-        raise IKError(IKCode.INVALID_INPUT, f'seed: expected {N_JOINTS} joint values, got {len(s)}')
+        raise IKError(IKCode.INVALID_INPUT, f'{name}: expected {N_JOINTS} joint values, got {len(s)}')
     if not math.isfinite(math.fsum(s)):
-        raise IKError(IKCode.INVALID_INPUT, 'seed: values must be finite')
+        raise IKError(IKCode.INVALID_INPUT, f'{name}: values must be finite')
     return s
 
 
@@ -489,31 +489,39 @@ class _Curves:
         v = np.abs(np.remainder(q - self.mid + math.pi, TWO_PI) - math.pi)
         return np.min((self.half - v) / self.half, axis=1)
 
-    def intervals(self, gcs: Sequence[tuple[int, int, int]]) -> list[list[tuple[float, float]]]:
-        """Feasible ψ intervals of each configuration (see :func:`feasible_arm_angles`)."""
-        K = self.K
-        roots_per = [sorted(set(_boundary_roots(self.coef(g[1]), g, K))) for g in gcs]
+    def _roots_and_mids(self, gcs: Sequence[tuple[int, int, int]]) -> tuple[list[list[float]], np.ndarray]:
+        roots_per = [sorted(set(_boundary_roots(self.coef(g[1]), g, self.K))) for g in gcs]
         width = max(1, max(len(r) for r in roots_per))
         mids = np.zeros((len(gcs), width))
         for k, r in enumerate(roots_per):
             if r:
                 ext = r + [r[0] + TWO_PI]
                 mids[k, :len(r)] = [0.5 * (a + b) for a, b in zip(ext[:-1], ext[1:], strict=True)]
+        return roots_per, mids
+
+    def intervals(self, gcs: Sequence[tuple[int, int, int]]) -> list[list[tuple[float, float]]]:
+        """Feasible ψ intervals of each configuration (see :func:`feasible_arm_angles`)."""
+        roots_per, mids = self._roots_and_mids(gcs)
         feas = self.margins(gcs, mids) >= 0.0
         return [_arcs(r, feas[k]) for k, r in enumerate(roots_per)]
 
-    def best(self, gcs: Sequence[tuple[int, int, int]], ivs: Sequence[list[tuple[float, float]]]
-             ) -> list[tuple[float, float]]:
-        """``(psi, margin)`` of the largest margin for each configuration: a 2° grid plus the midpoints
-        of the feasible intervals, then five zoom rounds (resolution ~1e-7 rad)."""
-        extra = sorted({0.5 * (a + b) for iv in ivs for a, b in iv})
-        grid = np.concatenate([_GRID, extra]) if extra else _GRID
-        m = self.margins(gcs, grid)
+    def optimise(self, gcs: Sequence[tuple[int, int, int]]
+                 ) -> tuple[list[list[tuple[float, float]]], list[tuple[float, float]]]:
+        """Feasible intervals and ``(psi, margin)`` of the largest margin, for each configuration.
+
+        One vectorised pass evaluates the margin at every arc midpoint (which classifies the arcs) and
+        on a 2° grid; four zoom rounds around the best point follow (resolution ~5e-7 rad).
+        """
+        roots_per, mids = self._roots_and_mids(gcs)
+        n, w = mids.shape
+        pts = np.concatenate([mids, np.broadcast_to(_GRID, (n, _GRID.size))], axis=1)
+        m = self.margins(gcs, pts)
+        ivs = [_arcs(r, m[k, :w] >= 0.0) for k, r in enumerate(roots_per)]
+        rows = np.arange(n)
         k = np.argmax(m, axis=1)
-        rows = np.arange(len(gcs))
-        best, best_m = grid[k], m[rows, k]
+        best, best_m = pts[rows, k], m[rows, k]
         h = _GRID[1] - _GRID[0]
-        for _ in range(5):
+        for _ in range(4):
             cand = best[:, None] + h * _ZOOM[None, :]
             mc = self.margins(gcs, cand)
             k = np.argmax(mc, axis=1)
@@ -521,11 +529,11 @@ class _Curves:
             best = np.where(better, cand[rows, k], best)
             best_m = np.where(better, mc[rows, k], best_m)
             h *= _ZOOM[1] - _ZOOM[0]
-        return [(math.remainder(float(p), TWO_PI), float(v)) for p, v in zip(best, best_m, strict=True)]
+        return ivs, [(math.remainder(float(p), TWO_PI), float(v)) for p, v in zip(best, best_m, strict=True)]
 
 
 _GRID = np.linspace(-math.pi, math.pi, 181)[:-1]
-_ZOOM = np.linspace(-1.0, 1.0, 25)
+_ZOOM = np.linspace(-1.0, 1.0, 33)
 
 
 def _arcs(roots: list[float], feasible: np.ndarray) -> list[tuple[float, float]]:
@@ -619,14 +627,14 @@ def limit_margin(q: object, model: Pa10Model | None = None) -> float:
         model: Robot model; default ``pa10_7c``.
     """
     K = _consts(model)
-    s = _seed(q)
-    assert s is not None
+    s = _seed(q, 'q')
+    if s is None:
+        raise IKError(IKCode.INVALID_INPUT, 'q: expected 7 joint values, got None')
     return _margin_q(s, K)
 
 
 def _best_psi(G: _Geo, gc: tuple[int, int, int], K: _K) -> tuple[float, float]:
-    cur = _Curves(G, K)
-    return cur.best((gc,), cur.intervals((gc,)))[0]
+    return _Curves(G, K).optimise((gc,))[1][0]
 
 
 def max_margin_arm_angle(T: object, gc: Sequence[int] = (1, 1, 1),
@@ -634,8 +642,8 @@ def max_margin_arm_angle(T: object, gc: Sequence[int] = (1, 1, 1),
     """The arm angle that maximises the smallest normalised distance to the joint limits.
 
     The objective ``min_j margin_j(ψ)`` (see :func:`limit_margin`) is evaluated with the closed form
-    (vectorised) on a 2° grid plus the midpoints of the feasible intervals, then refined around the
-    best point in five zoom rounds to about 1e-7 rad.
+    (vectorised) on a 2° grid plus the midpoints of the arcs between limit contacts (so no feasible
+    interval is missed), then refined around the best point in four zoom rounds to about 5e-7 rad.
 
     Returns:
         ``(psi, margin)``: ψ [rad] in [-π, π] and its margin (> 0 when feasible).
@@ -687,12 +695,16 @@ def _choose_psi(G: _Geo, cur: _Curves, g: tuple[int, int, int], K: _K, psi: floa
         except IKError as e:
             if e.code != IKCode.JOINT_LIMITS:
                 raise
-    iv = cur.intervals((g,))[0]
-    if not iv:
-        raise IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the joint limits')
     if seed_psi is not None:
-        return _clip_into(seed_psi, iv), iv
-    return cur.best((g,), (iv,))[0][0], iv
+        iv = cur.intervals((g,))[0]
+        if iv:
+            return _clip_into(seed_psi, iv), iv
+    else:
+        ivs, bests = cur.optimise((g,))
+        iv = ivs[0]
+        if iv:
+            return bests[0][0], iv
+    raise IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the joint limits')
 
 
 def ik_nearest(T: object, seed: object, psi: float | None = None, gc: Sequence[int] | None = None,
@@ -721,7 +733,8 @@ def ik_nearest(T: object, seed: object, psi: float | None = None, gc: Sequence[i
     K = _consts(model)
     G = _geometry(_pose(T), K)
     ref = _seed(seed)
-    assert ref is not None
+    if ref is None:
+        raise IKError(IKCode.INVALID_INPUT, 'seed: ik_nearest needs 7 joint values')
     if psi is not None:
         psi = _psi(psi)
     gcs = ALL_CONFIGURATIONS if gc is None else (_gc(gc),)
@@ -762,8 +775,9 @@ def wrap_to_limits(q: object, seed: object = None, model: Pa10Model | None = Non
     (in (-π, π]) so that a later limit check reports it.
     """
     K = _consts(model)
-    s = _seed(q)
-    assert s is not None
+    s = _seed(q, 'q')
+    if s is None:
+        raise IKError(IKCode.INVALID_INPUT, 'q: expected 7 joint values, got None')
     principal = [math.remainder(v, TWO_PI) for v in s]
     return np.array(_wrap(principal, _seed(seed), K))
 
@@ -842,13 +856,11 @@ def solve_ik(T: object, mode: int = FIXED, psi: float = 0.0, configuration: int 
     chosen: dict[tuple[int, int, int], tuple[float, list[tuple[float, float]] | None]] = {}
     errors: list[IKError] = []
     if mode == MAX_LIMIT_MARGIN or (mode == NEAREST_TO_SEED and seed_psi is None):
-        ivs = cur.intervals(gcs)
-        feas = [(g, iv) for g, iv in zip(gcs, ivs, strict=True) if iv]
-        if feas:
-            for (g, iv), (p, _) in zip(feas, cur.best([f[0] for f in feas], [f[1] for f in feas]), strict=True):
+        ivs, bests = cur.optimise(gcs)
+        for g, iv, (p, _) in zip(gcs, ivs, bests, strict=True):
+            if iv:
                 chosen[g] = (p, iv)
-        for g, iv in zip(gcs, ivs, strict=True):
-            if not iv:
+            else:
                 errors.append(IKError(IKCode.JOINT_LIMITS, f'configuration {g}: no arm angle is within the '
                                       'joint limits'))
     elif mode == NEAREST_TO_SEED:

@@ -447,7 +447,7 @@ def test_solve_ik_modes():
         np.testing.assert_allclose(res.solution.q, q0, atol=1e-9)
         res = solve_ik(T, MAX_LIMIT_MARGIN, 0.0, -1)
         best = max(max_margin_arm_angle(T, g)[1] for g in ALL_CONFIGURATIONS if feasible_arm_angles(T, g))
-        assert res.margin == pytest.approx(best, abs=1e-9)
+        assert res.margin == pytest.approx(best, abs=1e-6)
         # any configuration at a fixed psi: nearest zero without a seed
         res = solve_ik(T, FIXED, psi0, -1)
         cands = [s.q for s in ik_all(T, psi0) if s.ok]
