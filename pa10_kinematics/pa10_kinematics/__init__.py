@@ -10,6 +10,7 @@ Frames: ``pa10_base_link`` (floor mount, z up) and ``pa10_flange``. Units: m, ra
 
 from pa10_kinematics.errors import IKCode, IKError, InputError, ModelError, Pa10Error, SingularityError
 from pa10_kinematics.ik import (
+    IKRequestResult,
     IKSolution,
     feasible_arm_angles,
     ik,
@@ -17,6 +18,7 @@ from pa10_kinematics.ik import (
     ik_nearest,
     limit_margin,
     max_margin_arm_angle,
+    solve_ik,
     wrap_to_limits,
 )
 from pa10_kinematics.ik_batch import IKBatchResult, ik_batch, ik_batch_all, ik_path
@@ -50,6 +52,7 @@ __all__ = [
     'jacobian', 'load_dynamic_parameters', 'load_model', 'manipulability', 'rotation_error',
     'wrist_centre',
     # analytic IK (ik.py, ik_batch.py)
-    'IKBatchResult', 'IKCode', 'IKError', 'IKSolution', 'feasible_arm_angles', 'ik', 'ik_all', 'ik_batch',
-    'ik_batch_all', 'ik_nearest', 'ik_path', 'limit_margin', 'max_margin_arm_angle', 'wrap_to_limits',
+    'IKBatchResult', 'IKCode', 'IKError', 'IKRequestResult', 'IKSolution', 'feasible_arm_angles', 'ik', 'ik_all',
+    'ik_batch', 'ik_batch_all', 'ik_nearest', 'ik_path', 'limit_margin', 'max_margin_arm_angle', 'solve_ik',
+    'wrap_to_limits',
 ]
