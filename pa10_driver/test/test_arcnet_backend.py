@@ -383,3 +383,16 @@ def test_raw_transport_refuses_a_missing_interface_and_skips_own_frames():
     tr.close()
     b.close()
     assert 'arcnet arc0' == tr.describe()
+
+
+def test_exchange_never_raises_on_a_malformed_command():
+    r = Rig()
+    r.be.open()
+    bad = AxisCommand.hold(brakes=False)
+    bad.value = np.zeros(3)
+    st = r.cycle(bad)
+    assert 'malformed command' in st.fault and all(w & p.SERVO_CMD_BRAKE for w in r.last_motion().words)
+    r2 = Rig()
+    r2.be.open()
+    st = r2.be.exchange(None, CYCLE)  # not even a command: reported, not raised
+    assert st.missed and 'internal error' in st.fault

@@ -106,7 +106,7 @@ class ArcnetConfig:
     monitor_deadman: bool = False
     limit_horizon: float = 0.006
     torque_limit_margin: float = 0.05
-    power_grace_cycles: int = 5
+    power_grace_cycles: int = 50
 
     def __post_init__(self) -> None:
         """Validate choices and shapes.
@@ -232,7 +232,11 @@ class ArcnetBackend(Backend):
             self.stats = ArcnetStats()
             self._fault = ''
             self._in_control = False
-            self._transport.drain()
+            try:
+                self._transport.drain()
+            except TransportError as exc:
+                self._close_transport()
+                raise BackendError(f'the ARCNET transport is unusable: {exc}') from exc
             state = None
             for attempt in range(2):  # Orca repeats the start-up once on a fault (4.3)
                 self._startup_clear('open')
@@ -266,24 +270,32 @@ class ArcnetBackend(Backend):
             The measured state; ``missed`` when no valid reply came, ``fault`` while one is latched.
         """
         with self._lock:
-            if self._transport is None:
-                return self._missed('backend is not open', count=False)
-            if not self._in_control and not self._start_control():
-                return self._missed(f'no reply to S ({self.last_error})')
-            motion, brakes = self.encode_command(command)
-            self.stats.exchanges += 1
-            frame = self._transact(p.CMD_MOTION, lambda s: p.encode_motion(s, motion, **self._addr()),
-                                   self.config.reply_timeout, self.config.retries)
-            if frame is None:
-                return self._missed(self.last_error)
-            self.stats.replies += 1
-            self.stats.consecutive_missed = 0
-            reply = p.decode_reply(frame)
-            state = self._state_from_reply(reply, brakes)
-            self._check_reply(reply, motion)
-            state.fault = self._fault
-            self._last = state
-            return dataclasses.replace(state)
+            try:
+                return self._exchange(command)
+            except Exception as exc:  # noqa: BLE001 - the contract: report, never raise (brakes follow)
+                return self._missed(f'internal error in the ARCNET exchange: {type(exc).__name__}: {exc}',
+                                    count=False)
+
+    def _exchange(self, command: AxisCommand) -> ArmState:
+        """One cycle: ``S`` if control is stopped, then ``C`` and its validated reply (lock held)."""
+        if self._transport is None:
+            return self._missed('backend is not open', count=False)
+        if not self._in_control and not self._start_control(in_loop=True):
+            return self._missed(f'no reply to S ({self.last_error})')
+        motion, brakes = self.encode_command(command)
+        self.stats.exchanges += 1
+        frame = self._transact(p.CMD_MOTION, lambda s: p.encode_motion(s, motion, **self._addr()),
+                               self.config.reply_timeout, self.config.retries)
+        if frame is None:
+            return self._missed(self.last_error)
+        self.stats.replies += 1
+        self.stats.consecutive_missed = 0
+        reply = p.decode_reply(frame)
+        state = self._state_from_reply(reply, brakes)
+        self._check_reply(reply, motion)
+        state.fault = self._fault
+        self._last = state
+        return dataclasses.replace(state)
 
     def clear_alarms(self) -> None:
         """Send ``A`` for every axis in use, then ``S``, and release the fault latch.
@@ -521,8 +533,13 @@ class ArcnetBackend(Backend):
             raise BackendError(f'the controller did not answer S ({self.last_error})')
         return True
 
-    def _start_control(self) -> bool:
-        ok = self._transact_startup(p.CMD_START, lambda s: p.encode_start(s, **self._addr())) is not None
+    def _start_control(self, in_loop: bool = False) -> bool:
+        """Send ``S``; inside the servo loop with the cycle's reply timeout, else the start-up one."""
+        build = lambda s: p.encode_start(s, **self._addr())  # noqa: E731
+        if in_loop:
+            ok = self._transact(p.CMD_START, build, self.config.reply_timeout, self.config.retries) is not None
+        else:
+            ok = self._transact_startup(p.CMD_START, build) is not None
         self._in_control = ok
         return ok
 
