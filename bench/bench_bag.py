@@ -155,7 +155,8 @@ def main() -> int:
               f'{r["file_mb"]:8.2f} {r["read_ours_msgs_per_s"]:12.0f} {r["read_rosbags_msgs_per_s"]:15.0f}')
     ours, peer = results['ours zstd, no fsync'], results['rosbags zstd']
     print(f'\nours / rosbags (zstd, no fsync): {ours["msgs_per_s"] / peer["msgs_per_s"]:.2f}x messages/s (wall), '
-          f'{ours["cpu_s"] / peer["cpu_s"]:.2f}x CPU time (the machine is shared: CPU time is the steadier figure); suite traffic is {len(messages) / args.seconds:.0f} msgs/s, '
+          f'{ours["cpu_s"] / peer["cpu_s"]:.2f}x CPU time (the machine is shared: CPU time is the steadier figure); '
+          f'suite traffic is {len(messages) / args.seconds:.0f} msgs/s, '
           f'so our writer has {ours["msgs_per_s"] / (len(messages) / args.seconds):.0f}x headroom')
     out = Path(__file__).resolve().parent / 'results' / 'bench_bag.json'
     out.parent.mkdir(exist_ok=True)

@@ -5,7 +5,8 @@ integration test starts it with the test's ROS domain). It
 
 1. publishes one latched ``robot_description`` (transient local) at once;
 2. waits (bounded) until every stream publisher has ``--subscribers`` subscribers;
-3. publishes (history ``--depth``, see :func:`qos`) for ``--duration`` seconds on a 2 ms grid: ``joint_states`` and ``command/velocity`` at
+3. publishes (history ``--depth``, see :func:`qos`) for ``--duration`` seconds on a 2 ms grid:
+   ``joint_states`` and ``command/velocity`` at
    500 Hz, ``driver_state``, ``kinematic_state``, ``servo/status``, ``servo/twist`` at 100 Hz;
 4. waits until every reliable message is acknowledged, prints ``published <topic> <count>`` lines
    and ``done``, then keeps the latched publisher alive until SIGINT/SIGTERM.

@@ -144,7 +144,7 @@ def test_sigterm_finishes_a_split_bag(tmp_path):
     out = tmp_path / 'split'
     with RosHarness() as ros:
         rec = ros.run('pa10_msgs_py', 'record', arguments=[
-            '-o', str(out), '--progress-period', '0.2', '--max-bag-duration', '0.5', 'joint_states'])
+            '-o', str(out), '--progress-period', '0.2', '--max-bag-duration', '0.5', '--all'])
         with publisher(ros, 2.0, ['joint_states']) as pub:
             ros.wait_until(lambda: 'done' in pub.output(), 30.0, 'the publisher to finish')
             expected = pub.counts()
@@ -154,9 +154,10 @@ def test_sigterm_finishes_a_split_bag(tmp_path):
     assert (out / 'metadata.yaml').is_file()
     reader = bag.BagReader(out)
     assert len(reader.files) >= 3  # 2 s of data in files of 0.5 s
+    assert set(reader.topics) == {'/joint_states', '/robot_description'}  # --all: no /rosout, /parameter_events
     check_content(reader, expected)
     with RosbagsReader(out) as r:
-        assert r.message_count == expected['/joint_states']
+        assert r.message_count == expected['/joint_states'] + 1
 
 
 def test_sigkill_leaves_a_bag_readable_up_to_the_last_chunk(tmp_path):
@@ -278,7 +279,7 @@ def test_play_rate_offset_selection_and_loop(tmp_path):
 
         looped = ros.collect('joint_states', JointState, STATE_RECORD_QOS)
         loop = ros.run('pa10_msgs_py', 'play', arguments=[
-            str(tmp_path / 'b'), '--rate', '10.0', '--loop', '--wait-for-subscribers', '2'])
+            str(tmp_path / 'b'), '--rate', '4.0', '--loop', '--wait-for-subscribers', '2'])
         looped.wait_for_count(450, 20.0)  # more than two passes of 200
         loop.send_signal(signal.SIGINT)
         assert loop.wait(10.0) == 0, loop.report()

@@ -52,6 +52,7 @@ def _play_parser() -> argparse.ArgumentParser:
     p.add_argument('--delay', type=float, help='wait before the first message [s]')
     p.add_argument('--wait-for-subscribers', type=int, help='wait for this many subscribers per topic')
     p.add_argument('--wait-timeout', type=float, help='longest wait for subscribers [s]')
+    p.add_argument('--queue-depth', type=int, help='publisher history depth of volatile topics')
     return p
 
 
@@ -128,7 +129,7 @@ def play_main(argv: list[str] | None = None) -> int:
     ns = _play_parser().parse_args(args)
     overrides = _overrides(ns, {'bag': 'bag', 'rate': 'rate', 'start_offset': 'start_offset', 'loop': 'loop',
                                 'delay': 'delay', 'wait_for_subscribers': 'wait_for_subscribers',
-                                'wait_timeout': 'wait_timeout'})
+                                'wait_timeout': 'wait_timeout', 'queue_depth': 'queue_depth'})
     if ns.topics:
         overrides['topics'] = list(ns.topics)
 

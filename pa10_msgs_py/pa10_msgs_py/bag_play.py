@@ -8,8 +8,10 @@
   bag, ``rate`` scales time, ``loop`` restarts at the end.
 * Each topic's publisher offers the QoS stored in the bag (rosbag2's
   ``adapt_offer_to_recorded_offers``): the recorded profile when all recorded publishers agree on
-  the policies that affect compatibility, with history keep-last 10; otherwise, and for bags without
-  QoS metadata, reliable volatile keep-last 10. So a latched ``robot_description`` is republished
+  the policies that affect compatibility; otherwise, and for bags without QoS metadata, reliable
+  volatile. History is keep-last ``queue_depth`` (1000) for volatile topics, deeper than rosbag2's 10
+  so that a reliable subscriber lagging behind a fast playback loses nothing, and 10 for
+  transient-local topics. So a latched ``robot_description`` is republished
   transient local and late subscribers still get it.
 * ``wait_for_subscribers`` holds the start until every publisher has that many subscribers
   (bounded by ``wait_timeout``; transient-local publishers excepted, since late subscribers get
@@ -47,6 +49,10 @@ SCHEMA = (
           (0.0, 3600.0), read_only=True),
     Param('wait_for_subscribers', 0, 'before starting, wait until every publisher has this many subscribers',
           '', (0, 1000), read_only=True),
+    Param('queue_depth', 1000,
+          'history depth of the publishers of volatile topics (rosbag2: 10; deeper loses nothing when a '
+          'reliable subscriber lags at high rates); transient-local topics keep 10', '', (1, 1_000_000),
+          read_only=True),
     Param('wait_timeout', 10.0, 'longest wait for wait_for_subscribers (then play anyway)', 's', (0.0, 3600.0),
           read_only=True),
 )
@@ -62,20 +68,28 @@ def _compatible(a: dict[str, Any], b: dict[str, Any]) -> bool:
     return all(a[k] == b[k] for k in keys)
 
 
-def offer_qos(topic: TopicInfo) -> QoSProfile:
-    """The QoS to offer when replaying ``topic`` (rosbag2's ``adapt_offer_to_recorded_offers``)."""
+def offer_qos(topic: TopicInfo, depth: int = DEFAULT_DEPTH) -> QoSProfile:
+    """The QoS to offer when replaying ``topic`` (rosbag2's ``adapt_offer_to_recorded_offers``).
+
+    Args:
+        topic: The topic, with the offered profiles recorded in the bag.
+        depth: History depth of a volatile topic (history does not affect QoS compatibility);
+            transient-local topics keep rosbag2's 10, since a late subscriber gets all of them.
+    """
     profiles = topic.offered_qos_profiles
     if not profiles or not all(_compatible(profiles[0], p) for p in profiles[1:]):
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEFAULT_DEPTH,
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                           reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
     p = profiles[0]
 
     def policy(enum: Any, name: str) -> Any:
         return enum.SYSTEM_DEFAULT if name == 'unknown' else enum[name.upper()]
 
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEFAULT_DEPTH,
+    durability = policy(DurabilityPolicy, p['durability'])
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST,
+                      depth=DEFAULT_DEPTH if durability == DurabilityPolicy.TRANSIENT_LOCAL else depth,
                       reliability=policy(ReliabilityPolicy, p['reliability']),
-                      durability=policy(DurabilityPolicy, p['durability']),
+                      durability=durability,
                       deadline=_duration(p['deadline']), lifespan=_duration(p['lifespan']),
                       liveliness=policy(LivelinessPolicy, p['liveliness']),
                       liveliness_lease_duration=_duration(p['liveliness_lease_duration']),
@@ -114,7 +128,7 @@ class Player(Node):
             except UnknownTypeError as exc:
                 raise UnknownTypeError(t.type, str(exc).split(': ', 1)[-1] +
                                        '; leave the topic out with --topics', topic=t.name) from None
-        qos = {t.name: offer_qos(t) for t in self.topics}
+        qos = {t.name: offer_qos(t, self.cfg['queue_depth']) for t in self.topics}
         self._latched = {n for n, q in qos.items() if q.durability == DurabilityPolicy.TRANSIENT_LOCAL}
         self.publishers_ = {t.name: self.create_publisher(classes[t.name], t.name, qos[t.name]) for t in self.topics}
         self.done = threading.Event()
