@@ -18,6 +18,13 @@ Layers:
   channel.
 * :func:`main`: the ``arcnet_emulator`` executable (plain options or ``--ros-args -p name:=value``).
 
+Choices where the spec offers several readings: the speed loop is the physics' own servo velocity
+loop (a PI loop of configurable bandwidth, ``velocity_loop_gain``) rather than an ideal follower or a
+first-order lag; commands arriving faster than one per cycle are all accepted and answered, and the
+latest one in force at a tick is applied (the two readings of 6.4 coincide because the physics only
+advances per tick); the watchdog time counts frames of any kind, the missed-cycle stop counts ``C``
+frames only; a ``6C`` controller uses the 7C model with slot 2 unused.
+
 Axis numbers in the fault API are slots 0..6 (S1..W2). No rclpy here.
 """
 
