@@ -91,6 +91,9 @@ class CommandKind(enum.Enum):
     ARM_ANGLE_RATE = 'arm_angle_rate'
 
 
+#: A commanded joint speed below this counts as standing still [rad/s].
+MOVING_THRESHOLD = 1e-6
+
 #: Frames a twist may be expressed in.
 TWIST_FRAMES = ('pa10_base_link', 'pa10_flange')
 
@@ -173,6 +176,10 @@ class ServoParams:
             ramp (ruckig) that the commanded twist passes before the reference integrates it
             [m/s², m/s³]; the angular ones [rad/s², rad/s³]. Starts and stops of a twist stream then
             follow a straight, smooth profile and the joint-level smoothing rarely has to intervene.
+        path_catch_up_gain: Rate [1/s] at which the smoothed reference catches up with the commanded
+            path (the pose integrated from the raw twist) that its ramps left behind.
+        max_arm_angle_rate, arm_angle_acceleration, arm_angle_jerk: Clip and jerk-limited ramp of
+            the commanded arm-angle rate [rad/s, rad/s², rad/s³].
         pose_linear_tolerance, pose_angular_tolerance: A pose target counts as reached within these
             [m, rad] (motion stops).
         pose_gain: Proportional gain of pose tracking [1/s] (speed clipped to the max speeds).
@@ -204,8 +211,12 @@ class ServoParams:
     jerk_limit_scale: float = 1.0
     cartesian_linear_acceleration: float = 1.0
     cartesian_linear_jerk: float = 10.0
-    cartesian_angular_acceleration: float = 4.0
-    cartesian_angular_jerk: float = 40.0
+    cartesian_angular_acceleration: float = 1.0
+    cartesian_angular_jerk: float = 10.0
+    path_catch_up_gain: float = 4.0
+    max_arm_angle_rate: float = 1.0
+    arm_angle_acceleration: float = 1.0
+    arm_angle_jerk: float = 10.0
     pose_linear_tolerance: float = 2e-4
     pose_angular_tolerance: float = 2e-3
     pose_gain: float = 5.0
@@ -385,7 +396,12 @@ class Servo:
         self._cinp.target_acceleration = [0.0] * 6
         self._twist = [0.0] * 6
         self._twist_acc = [0.0] * 6
-        self._scale_prev = 1.0
+        self._aotg = Ruckig(1, self.dt)
+        self._ainp = InputParameter(1)
+        self._aout = OutputParameter(1)
+        self._ainp.control_interface = ControlInterface.Velocity
+        self._ainp.target_acceleration = [0.0]
+        self._psi_rate = [0.0, 0.0]  # smoothed ψ̇ [rad/s] and its derivative [rad/s²]
         self.apply_params()
         self.q: np.ndarray | None = None
         self.qd = np.zeros(N_JOINTS)
@@ -411,6 +427,9 @@ class Servo:
         self._cinp.max_velocity = [p.max_linear_speed] * 3 + [p.max_angular_speed] * 3
         self._cinp.max_acceleration = [p.cartesian_linear_acceleration] * 3 + [p.cartesian_angular_acceleration] * 3
         self._cinp.max_jerk = [p.cartesian_linear_jerk] * 3 + [p.cartesian_angular_jerk] * 3
+        self._ainp.max_velocity = [p.max_arm_angle_rate]
+        self._ainp.max_acceleration = [p.arm_angle_acceleration]
+        self._ainp.max_jerk = [p.arm_angle_jerk]
         self._stop_lo = self._q_min + np.asarray(p.joint_limit_margins, dtype=float)
         self._stop_hi = self._q_max - np.asarray(p.joint_limit_margins, dtype=float)
         self._slow = np.maximum(np.asarray(p.joint_limit_slowdown, dtype=float), 1e-9)
@@ -419,6 +438,8 @@ class Servo:
         self._p_ref: np.ndarray | None = None
         self._R_ref: np.ndarray | None = None
         self._psi_ref: float | None = None
+        self._p_raw: np.ndarray | None = None
+        self._R_raw: np.ndarray | None = None
         self._kind_prev = CommandKind.NONE
         self._twist = [0.0] * 6
         self._twist_acc = [0.0] * 6
@@ -488,8 +509,9 @@ class Servo:
         psi_rate = command.arm_angle_rate if now - command.arm_angle_rate_stamp <= p.arm_angle_rate_timeout else 0.0
         if kind is CommandKind.NONE and psi_rate != 0.0:
             kind, code, message = CommandKind.ARM_ANGLE_RATE, ServoCode.OK, ''
-        if self.paused:
-            kind, code, message, psi_rate = CommandKind.NONE, ServoCode.PAUSED, 'paused', 0.0
+        if self.paused:  # a joint-space halt: zero joint velocities through the smoothing
+            command = ServoCommand(kind=CommandKind.JOINT_JOG, stamp=now)
+            kind, code, message, psi_rate = CommandKind.JOINT_JOG, ServoCode.PAUSED, 'paused', 0.0
         if p.mode == 'thesis':
             return self._step_thesis(command, kind, code, message, h)
         return self._step_normal(command, kind, code, message, psi_rate, h)
@@ -546,12 +568,22 @@ class Servo:
                 v_cmd = self._base_twist(command, k)
             if self._p_ref is None:
                 self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
+                self._p_raw, self._R_raw = k.p.copy(), k.R.copy()
                 self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
-            v_ff = self._smooth_twist(v_cmd if kind is CommandKind.TWIST else None, h)
+            # The smoother follows the commanded twist plus a slow catch-up onto the commanded path
+            # (the lag of its own ramps), so the reference is smooth and ends where the command ends.
+            assert self._p_raw is not None and self._R_raw is not None
+            lag = np.empty(6)
+            lag[:3] = self._p_raw - self._p_ref
+            lag[3:] = _rotation_error(self._R_raw, self._R_ref)
+            v_target = v_cmd + p.path_catch_up_gain * lag
+            v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or np.any(lag) else None, h)
             e_p = self._p_ref - k.p
             e_o = _rotation_error(self._R_ref, k.R)
             if float(np.linalg.norm(e_p)) > p.max_reference_error:
                 self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
+                self._p_raw, self._R_raw = k.p.copy(), k.R.copy()
+                self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
                 e_p, e_o = np.zeros(3), np.zeros(3)
                 message = message or 'pose reference restarted (error above max_reference_error)'
             task[:3] = v_ff[:3] + p.position_gain * e_p
@@ -579,18 +611,24 @@ class Servo:
         if use_psi:
             if self._psi_ref is None:
                 self._psi_ref = k.psi
+                self._psi_rate = [0.0, 0.0]
+            psi_rate = self._smooth_psi_rate(psi_rate, h)
             psi_target = self._psi_ref
             psi_des = psi_rate + p.arm_angle_gain * _wrap(self._psi_ref - k.psi)
-        elif not k.psi_valid:
-            self._psi_ref = None
+        else:
+            psi_rate = 0.0
+            self._psi_rate = [0.0, 0.0]
+            if not k.psi_valid:
+                self._psi_ref = None
         # Joint velocity before scaling.
         kappa = math.nan
+        lam2 = 0.0
         if kind is CommandKind.JOINT_JOG:
             qd = np.asarray(command.joint_velocity, dtype=float).copy()
             kappa = _condition(k.J)
             s_sing = 1.0
         else:
-            qd, s_min, s_max, _, kappa_v = dls_velocity(k.J, task, p.damping_threshold, p.max_damping,
+            qd, s_min, s_max, lam2, kappa_v = dls_velocity(k.J, task, p.damping_threshold, p.max_damping,
                                                         k.J_psi if use_psi else None, psi_des, p.arm_angle_damping)
             kappa = s_max / max(s_min, 1e-300)
             s_sing = 1.0
@@ -606,6 +644,57 @@ class Servo:
         scale = s_sing * s_lim * s_vel
         target = qd * scale
         # Jerk-limited smoothing: the commanded joint state follows the target velocity.
+        a_direct = (target - self.qd) / h
+        if np.all(np.abs(a_direct) <= self._a_max) and np.all(np.abs(a_direct - self.qdd) <= self._j_max * h):
+            # The target is reachable within the acceleration and jerk limits in this cycle: take it
+            # (ruckig would add a lag of a few cycles to every smooth change, joint by joint).
+            qd_next = target
+            q_next = q + 0.5 * h * (self.qd + qd_next)
+            qdd_next = a_direct
+        else:
+            q_next, qd_next, qdd_next = self._ruckig_step(q, target, h)
+        # Last resort: never command past the stop points.
+        over = (q_next > self._stop_hi) & (qd_next > 0) | (q_next < self._stop_lo) & (qd_next < 0)
+        if np.any(over):
+            q_next = np.where(over, np.clip(q_next, self._stop_lo, self._stop_hi), q_next)
+            qd_next = np.where(over, 0.0, qd_next)
+            qdd_next = np.where(over, 0.0, qdd_next)
+            if code is ServoCode.OK:
+                code, message = ServoCode.JOINT_LIMIT, 'joint at its stop point'
+        v_mean = (q_next - q) / h
+        self.q, self.qd, self.qdd = q_next, qd_next, qdd_next
+        # Advance the references with the scaled feed-forward.
+        if cartesian and self._p_ref is not None and self._R_ref is not None:
+            if np.any(v_cmd[:3] != 0.0):
+                self._p_raw = self._p_raw + (scale * h) * v_cmd[:3]
+            if np.any(v_cmd[3:] != 0.0):
+                self._R_raw = _exp_so3((scale * h) * v_cmd[3:]) @ self._R_raw
+            if np.any(v_ff[:3] != 0.0):
+                self._p_ref = self._p_ref + (scale * h) * v_ff[:3]
+            if np.any(v_ff[3:] != 0.0):
+                self._R_ref = _exp_so3((scale * h) * v_ff[3:]) @ self._R_ref
+            if scale < 1.0 - 1e-9 or lam2 > 0.0:
+                # Decelerated, halted or damped: the arm cannot follow the command, so the reference
+                # follows the arm (no error builds up that would later push into the singularity
+                # or the limit).
+                v_now = k.J @ v_mean
+                self._p_ref = k.p + h * v_now[:3]
+                self._R_ref = _exp_so3(h * v_now[3:]) @ k.R
+                self._p_raw, self._R_raw = self._p_ref.copy(), self._R_ref.copy()
+                if scale <= 0.0:  # halted: a new command ramps up from rest
+                    self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
+        if use_psi and self._psi_ref is not None and psi_rate != 0.0:
+            self._psi_ref = _wrap(self._psi_ref + scale * h * psi_rate)
+        moving = bool(max(float(np.max(np.abs(qd_next))), float(np.max(np.abs(target)))) > MOVING_THRESHOLD)
+        if code is ServoCode.OK and not message:
+            message = 'ok' if kind is not CommandKind.NONE else 'holding'
+        out_s = ServoOutput(q_next.copy(), v_mean, qdd_next.copy(), code, message, kind.value, kappa, k.psi,
+                            psi_target, scale, float(np.linalg.norm(e_p)), float(np.linalg.norm(e_o)), moving)
+        self.last = out_s
+        return out_s
+
+    def _ruckig_step(self, q: np.ndarray, target: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Jerk-limited step of the commanded joint state toward ``target`` velocities (ruckig)."""
         inp, out = self._inp, self._out
         if self._otg.delta_time != h:
             self._otg.delta_time = h
@@ -622,36 +711,33 @@ class Servo:
             qd_next = self.qd + np.clip(target - self.qd, -self._a_max * h, self._a_max * h)
             q_next = q + 0.5 * h * (self.qd + qd_next)
             qdd_next = (qd_next - self.qd) / h
-        # Last resort: never command past the stop points.
-        over = (q_next > self._stop_hi) & (qd_next > 0) | (q_next < self._stop_lo) & (qd_next < 0)
-        if np.any(over):
-            q_next = np.where(over, np.clip(q_next, self._stop_lo, self._stop_hi), q_next)
-            qd_next = np.where(over, 0.0, qd_next)
-            qdd_next = np.where(over, 0.0, qdd_next)
-            if code is ServoCode.OK:
-                code, message = ServoCode.JOINT_LIMIT, 'joint at its stop point'
-        v_mean = (q_next - q) / h
-        self.q, self.qd, self.qdd = q_next, qd_next, qdd_next
-        # Advance the references with the scaled feed-forward.
-        if cartesian and self._p_ref is not None and self._R_ref is not None:
-            if np.any(v_cmd[:3] != 0.0):
-                self._p_ref = self._p_ref + (scale * h) * v_cmd[:3]
-            if np.any(v_cmd[3:] != 0.0):
-                self._R_ref = _exp_so3((scale * h) * v_cmd[3:]) @ self._R_ref
-        self._scale_prev = scale
-        if use_psi and self._psi_ref is not None and psi_rate != 0.0:
-            self._psi_ref = _wrap(self._psi_ref + scale * h * psi_rate)
-        moving = bool(np.any(qd_next != 0.0) or np.any(target != 0.0))
-        if code is ServoCode.OK and not message:
-            message = 'ok' if kind is not CommandKind.NONE else 'holding'
-        out_s = ServoOutput(q_next.copy(), v_mean, qdd_next.copy(), code, message, kind.value, kappa, k.psi,
-                            psi_target, scale, float(np.linalg.norm(e_p)), float(np.linalg.norm(e_o)), moving)
-        self.last = out_s
-        return out_s
+        return q_next, qd_next, qdd_next
+
+    def _smooth_psi_rate(self, rate: float, h: float) -> float:
+        """Jerk-limited ramp of the commanded arm-angle rate; returns the mean rate over ``h`` [rad/s]."""
+        if rate == 0.0 and self._psi_rate[0] == 0.0 and self._psi_rate[1] == 0.0:
+            return 0.0
+        inp, out = self._ainp, self._aout
+        if self._aotg.delta_time != h:
+            self._aotg.delta_time = h
+        inp.current_position = [0.0]
+        inp.current_velocity = [self._psi_rate[0]]
+        inp.current_acceleration = [self._psi_rate[1]]
+        lim = self.params.max_arm_angle_rate
+        inp.target_velocity = [min(max(rate, -lim), lim)]
+        try:
+            self._aotg.update(inp, out)
+        except RuckigError:
+            self._psi_rate = [inp.target_velocity[0], 0.0]
+            return self._psi_rate[0]
+        self._psi_rate = [out.new_velocity[0], out.new_acceleration[0]]
+        if rate == 0.0 and abs(self._psi_rate[0]) < 1e-12:
+            self._psi_rate = [0.0, 0.0]
+        return out.new_position[0] / h
 
     def _smooth_twist(self, v: np.ndarray | None, h: float) -> np.ndarray:
         """Jerk-limited ramp of the commanded twist (``None``: ramp to rest); returns the mean over ``h``."""
-        if v is None and not any(self._twist) and not any(self._twist_acc):
+        if v is None and not any(self._twist) and not any(self._twist_acc):  # at rest: nothing to smooth
             return np.zeros(6)
         inp, out = self._cinp, self._cout
         if self._cotg.delta_time != h:
@@ -693,14 +779,23 @@ class Servo:
         return s, ServoCode.DECELERATE_FOR_SINGULARITY, f'near a singularity {what}: decelerating'
 
     def _limit_scale(self, q: np.ndarray, qd: np.ndarray) -> float:
-        """Uniform scale (0..1) that keeps every joint within its slow-down profile (step 6)."""
-        d_hi = self._stop_hi - q
-        d_lo = q - self._stop_lo
-        d = np.where(qd > 0, d_hi, d_lo)
-        near = (d < self._slow) & (qd != 0.0)
-        if not np.any(near):
+        """Uniform scale (0..1) that keeps every joint within its slow-down profile (step 6).
+
+        A joint moving toward a limit may be at most as fast as falls linearly to zero over the
+        slow-down zone before its stop point, and as fast as it can brake before the stop point
+        with half its acceleration limit (after the jerk-limited build-up of the deceleration).
+        """
+        d = np.where(qd > 0, self._stop_hi - q, q - self._stop_lo)
+        toward = qd != 0.0
+        if not np.any(toward):
             return 1.0
-        dd = np.maximum(d[near], 0.0)
-        allowed = np.minimum(self._v_max[near] * dd / self._slow[near], np.sqrt(2.0 * self._a_max[near] * dd) * 0.5)
-        speed = np.abs(qd[near])
+        dd = np.maximum(d[toward], 0.0)
+        a = 0.5 * self._a_max[toward]
+        speed = np.abs(qd[toward])
+        cur = np.abs(self.qd[toward])
+        brake = np.sqrt(2.0 * a * np.maximum(dd - cur * a / self._j_max[toward], 0.0))
+        # Near the stop point the speed falls as d/τ (τ = 2 a/j): an exponential approach that the
+        # jerk-limited smoothing can follow, so the stop point is never overrun.
+        tail = dd * (0.5 * self._j_max[toward] / self._a_max[toward])
+        allowed = np.minimum(np.minimum(self._v_max[toward] * np.minimum(dd / self._slow[toward], 1.0), brake), tail)
         return float(min(1.0, np.min(allowed / speed)))

@@ -1,0 +1,387 @@
+"""The ``servo`` node: twist, joint-jog, pose and arm-angle-rate commands → the driver's velocity command.
+
+Interfaces (names and QoS from :mod:`pa10_msgs_py.names`, relative to the node's namespace):
+
+* subscribes ``servo/twist`` (``geometry_msgs/TwistStamped``, ``header.frame_id`` ``pa10_base_link``
+  or ``pa10_flange``; empty means the base), ``servo/joint_jog`` (``sensor_msgs/JointState``, named
+  joint velocities [rad/s]), ``servo/pose`` (``geometry_msgs/PoseStamped``, flange target in
+  ``pa10_base_link``), ``servo/arm_angle_rate`` (``std_msgs/Float64``, ψ̇ [rad/s]): best effort,
+  depth 1. A command's age comes from its header stamp (a zero stamp, and the Float64, count from
+  reception); older than ``incoming_command_timeout`` brings a smooth halt.
+* subscribes ``joint_states`` to initialise and resynchronise the commanded state.
+* publishes ``command/velocity`` (``sensor_msgs/JointState``: velocity = the cycle's command,
+  position = the commanded state) every servo cycle while there is motion to command, and
+  ``servo/status`` (``pa10_msgs_py/msg/ServoStatus``) at ``status_rate`` and on every code change.
+* service ``servo/pause`` (``std_srvs/SetBool``): true pauses (smooth halt, then hold), false resumes.
+* calls the driver's ``set_mode`` (VELOCITY) once, when the first motion command arrives, if
+  ``switch_driver_mode`` is set.
+
+Callbacks only convert, validate and store (style.md item 3); the servo core
+(:class:`pa10_kinematics.servo.Servo`) runs in a dedicated loop thread at ``rate`` with absolute
+deadlines. Invalid commands (NaN, unknown frame or joint) are refused, counted and logged; the
+status then reports ``INVALID_COMMAND`` for ``invalid_status_hold`` seconds.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool
+
+from pa10_kinematics.model import N_JOINTS, available_presets, load_model
+from pa10_kinematics.servo import TWIST_FRAMES, CommandKind, Servo, ServoCode, ServoCommand, ServoParams
+from pa10_msgs_py import names
+from pa10_msgs_py.conversions import (
+    MessageError,
+    fill_joint_state,
+    joint_field,
+    joint_state_arrays,
+    ns_to_time,
+    pose_to_matrix,
+    time_to_ns,
+    twist_to_array,
+)
+from pa10_msgs_py.msg import ServoStatus
+from pa10_msgs_py.params import Param, declare, values
+from pa10_msgs_py.srv import SetMode
+
+_D = ServoParams()
+
+SCHEMA: tuple[Param, ...] = (
+    Param('model_preset', 'pa10_7c', 'robot model preset (pa10_model.yaml)', read_only=True,
+          choices=available_presets()),
+    Param('rate', 500.0, 'servo cycle rate (command/velocity publish rate)', 'Hz', (10.0, 1000.0), read_only=True),
+    Param('mode', _D.mode, 'normal, or thesis (open-loop J^T (J J^T)^-1 v, for comparison)',
+          choices=('normal', 'thesis')),
+    Param('status_rate', 50.0, 'servo/status publish rate (also published on every code change)', 'Hz',
+          (1.0, 1000.0), read_only=True),
+    Param('incoming_command_timeout', _D.incoming_command_timeout, 'commands older than this (header stamp) '
+          'bring a smooth halt', 's', (0.001, 10.0)),
+    Param('max_linear_speed', _D.max_linear_speed, 'clip of the commanded linear speed', 'm/s', (0.001, 2.0)),
+    Param('max_angular_speed', _D.max_angular_speed, 'clip of the commanded angular speed', 'rad/s', (0.001, 10.0)),
+    Param('position_gain', _D.position_gain, 'anti-drift feedback on the position error against the reference',
+          '1/s', (0.0, 100.0)),
+    Param('orientation_gain', _D.orientation_gain, 'anti-drift feedback on the orientation error', '1/s',
+          (0.0, 100.0)),
+    Param('max_reference_error', _D.max_reference_error, 'a larger pose error restarts the reference', 'm',
+          (1e-4, 1.0)),
+    Param('hold_arm_angle', _D.hold_arm_angle, 'hold/steer the arm angle in the null space'),
+    Param('arm_angle_gain', _D.arm_angle_gain, 'feedback on the arm-angle error', '1/s', (0.0, 100.0)),
+    Param('damping_threshold', _D.damping_threshold, 'damping starts below this smallest singular value', '',
+          (1e-6, 1.0)),
+    Param('max_damping', _D.max_damping, 'damping factor at a zero singular value', '', (0.0, 1.0)),
+    Param('singularity_lower', _D.singularity_lower, 'condition number (along the motion) where deceleration '
+          'starts', '', (1.0, 1e6)),
+    Param('singularity_hard', _D.singularity_hard, 'condition number (along the motion) where the motion halts',
+          '', (1.0, 1e6)),
+    Param('leaving_singularity_multiplier', _D.leaving_singularity_multiplier, 'both thresholds are multiplied '
+          'by this when the motion leads away from the singularity', '', (1.0, 100.0)),
+    Param('joint_limit_margins', list(_D.joint_limit_margins), 'stop distance inside each position limit', 'rad',
+          (0.0, 1.0)),
+    Param('joint_limit_slowdown', list(_D.joint_limit_slowdown), 'zone before the stop point in which the '
+          'approach speed falls to zero', 'rad', (0.0, 2.0)),
+    Param('velocity_limit_scale', _D.velocity_limit_scale, 'fraction of the model velocity limits', '',
+          (0.01, 1.0)),
+    Param('acceleration_limit_scale', _D.acceleration_limit_scale, 'fraction of the model acceleration limits',
+          '', (0.01, 1.0)),
+    Param('jerk_limit_scale', _D.jerk_limit_scale, 'fraction of the model jerk limits', '', (0.01, 1.0)),
+    Param('cartesian_linear_acceleration', _D.cartesian_linear_acceleration, 'twist ramp: linear acceleration '
+          'per axis', 'm/s^2', (0.01, 100.0)),
+    Param('cartesian_linear_jerk', _D.cartesian_linear_jerk, 'twist ramp: linear jerk per axis', 'm/s^3',
+          (0.1, 10000.0)),
+    Param('cartesian_angular_acceleration', _D.cartesian_angular_acceleration, 'twist ramp: angular '
+          'acceleration per axis', 'rad/s^2', (0.01, 1000.0)),
+    Param('cartesian_angular_jerk', _D.cartesian_angular_jerk, 'twist ramp: angular jerk per axis', 'rad/s^3',
+          (0.1, 100000.0)),
+    Param('pose_linear_tolerance', _D.pose_linear_tolerance, 'pose target reached within this distance', 'm',
+          (1e-6, 0.1)),
+    Param('pose_angular_tolerance', _D.pose_angular_tolerance, 'pose target reached within this angle', 'rad',
+          (1e-6, 1.0)),
+    Param('pose_gain', _D.pose_gain, 'pose tracking gain', '1/s', (0.01, 100.0)),
+    Param('resync_tolerance', _D.resync_tolerance, 'commanded state reset to joint_states beyond this '
+          'difference', 'rad', (1e-4, 1.0)),
+    Param('arm_angle_rate_timeout', _D.arm_angle_rate_timeout, 'arm-angle rate older than this counts as zero',
+          's', (0.001, 10.0)),
+    Param('joint_state_timeout', 0.5, 'no joint_states for this long: NO_JOINT_STATE, no command', 's',
+          (0.01, 10.0)),
+    Param('switch_driver_mode', True, 'ask the driver for VELOCITY mode when the first motion command arrives'),
+    Param('invalid_status_hold', 0.5, 'the status reports INVALID_COMMAND this long after a refusal', 's',
+          (0.0, 10.0)),
+)
+
+#: Schema names that map 1:1 onto ServoParams fields.
+_CORE_FIELDS = tuple(p.name for p in SCHEMA if hasattr(_D, p.name))
+
+
+class ServoNode(Node):
+    """The servo node (module docstring)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__('servo', **kwargs)
+        declare(self, SCHEMA)
+        cfg = values(self, SCHEMA)
+        self.model = load_model(cfg['model_preset'])
+        self._period = 1.0 / float(cfg['rate'])
+        self._status_period = 1.0 / float(cfg['status_rate'])
+        self._cfg = cfg
+        self.servo = Servo(self._core_params(cfg), self.model, self._period)
+        self._lock = threading.Lock()
+        self._command = ServoCommand()
+        self._measured: np.ndarray | None = None
+        self._measured_time = -math.inf
+        self._pause_request: bool | None = None
+        self._invalid = 0
+        self._invalid_time = -math.inf
+        self._invalid_message = ''
+        self._params_dirty = False
+        self._mode_requested = False
+        self._cmd_pub = self.create_publisher(JointState, names.COMMAND_VELOCITY, names.COMMAND_PUB_QOS)
+        self._status_pub = self.create_publisher(ServoStatus, names.SERVO_STATUS, names.STATE_QOS)
+        self.create_subscription(TwistStamped, names.SERVO_TWIST, self._on_twist, names.COMMAND_QOS)
+        self.create_subscription(JointState, names.SERVO_JOINT_JOG, self._on_jog, names.COMMAND_QOS)
+        self.create_subscription(PoseStamped, names.SERVO_POSE, self._on_pose, names.COMMAND_QOS)
+        self.create_subscription(Float64, names.SERVO_ARM_ANGLE_RATE, self._on_arm_angle_rate, names.COMMAND_QOS)
+        self.create_subscription(JointState, names.JOINT_STATES, self._on_joint_states, names.COMMAND_QOS)
+        self.create_service(SetBool, names.SERVO_PAUSE, self._on_pause)
+        self._mode_client = self.create_client(SetMode, names.SET_MODE)
+        self.add_post_set_parameters_callback(self._on_params_set)
+        # Loop statistics (seconds).
+        self.periods: list[float] = []
+        self.computes: list[float] = []
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._loop, name='servo-loop', daemon=True)
+        self._thread.start()
+        self.get_logger().info(f'servo running at {cfg["rate"]:.0f} Hz, mode {cfg["mode"]}')
+
+    # ------------------------------------------------------------------ parameters
+    @staticmethod
+    def _core_params(cfg: dict) -> ServoParams:
+        kw = {n: cfg[n] for n in _CORE_FIELDS}
+        kw['joint_limit_margins'] = tuple(float(x) for x in cfg['joint_limit_margins'])
+        kw['joint_limit_slowdown'] = tuple(float(x) for x in cfg['joint_limit_slowdown'])
+        return ServoParams(**kw)
+
+    def _on_params_set(self, params) -> None:
+        with self._lock:
+            self._cfg = values(self, SCHEMA)
+            self._params_dirty = True
+
+    # ------------------------------------------------------------------ callbacks: convert, validate, store
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _stamp(self, header) -> float:
+        ns = time_to_ns(header.stamp)
+        return self._now() if ns == 0 else ns * 1e-9
+
+    def _refuse(self, what: str, reason: str) -> None:
+        with self._lock:
+            self._invalid += 1
+            self._invalid_time = self._now()
+            self._invalid_message = f'{what} refused: {reason}'
+        self.get_logger().warning(f'{what} refused: {reason}', throttle_duration_sec=1.0)
+
+    def _store(self, cmd: ServoCommand) -> None:
+        with self._lock:
+            prev = self._command
+            cmd.arm_angle_rate, cmd.arm_angle_rate_stamp = prev.arm_angle_rate, prev.arm_angle_rate_stamp
+            self._command = cmd
+
+    def _on_twist(self, msg: TwistStamped) -> None:
+        frame = msg.header.frame_id or names.BASE_FRAME
+        try:
+            v = twist_to_array(msg.twist)
+            if frame.lstrip('/') not in TWIST_FRAMES:
+                raise MessageError(f'unknown frame {frame!r}; expected one of {list(TWIST_FRAMES)}')
+        except MessageError as exc:
+            self._refuse('twist', str(exc))
+            return
+        self._store(ServoCommand(kind=CommandKind.TWIST, stamp=self._stamp(msg.header), twist=v,
+                                 frame=frame.lstrip('/')))
+
+    def _on_jog(self, msg: JointState) -> None:
+        try:
+            idx, vel = joint_field(msg, 'velocity', self.model.joint_names)
+        except MessageError as exc:
+            self._refuse('joint_jog', str(exc))
+            return
+        qd = np.zeros(N_JOINTS)
+        qd[idx] = vel
+        self._store(ServoCommand(kind=CommandKind.JOINT_JOG, stamp=self._stamp(msg.header), joint_velocity=qd))
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        frame = msg.header.frame_id or names.BASE_FRAME
+        try:
+            if frame.lstrip('/') != names.BASE_FRAME:
+                raise MessageError(f'pose must be in {names.BASE_FRAME!r}, got {frame!r}')
+            T = pose_to_matrix(msg.pose)
+        except MessageError as exc:
+            self._refuse('pose', str(exc))
+            return
+        self._store(ServoCommand(kind=CommandKind.POSE, stamp=self._stamp(msg.header), pose=T))
+
+    def _on_arm_angle_rate(self, msg: Float64) -> None:
+        if not math.isfinite(msg.data):
+            self._refuse('arm_angle_rate', f'non-finite value {msg.data!r}')
+            return
+        now = self._now()
+        with self._lock:
+            self._command.arm_angle_rate = float(msg.data)
+            self._command.arm_angle_rate_stamp = now
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        try:
+            q, _, _ = joint_state_arrays(msg, self.model.joint_names)
+        except MessageError as exc:
+            self.get_logger().warning(f'joint_states ignored: {exc}', throttle_duration_sec=5.0)
+            return
+        with self._lock:
+            self._measured = q
+            self._measured_time = self._now()
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        with self._lock:
+            self._pause_request = bool(request.data)
+        response.success = True
+        response.message = 'paused' if request.data else 'resumed'
+        return response
+
+    # ------------------------------------------------------------------ the loop
+    def _loop(self) -> None:
+        period = self._period
+        next_t = time.monotonic()
+        last_t = next_t
+        last_status = -math.inf
+        last_code = None
+        publish_tail = 0
+        while not self._stop.is_set():
+            next_t += period
+            delay = next_t - time.monotonic()
+            if delay > 0:
+                self._stop.wait(delay)  # absolute deadline; the event makes shutdown immediate
+            elif delay < -5 * period:
+                next_t = time.monotonic()  # far behind: do not try to catch up with a burst
+            t0 = time.monotonic()
+            dt = min(max(t0 - last_t, 0.25 * period), 4.0 * period)
+            self.periods.append(t0 - last_t)
+            last_t = t0
+            try:
+                code, publish_tail, last_status, last_code = self._cycle(dt, publish_tail, last_status, last_code)
+            except Exception as exc:  # noqa: BLE001 - the loop must survive anything a cycle raises
+                self.get_logger().error(f'servo cycle failed: {exc!r}', throttle_duration_sec=1.0)
+            self.computes.append(time.monotonic() - t0)
+            if len(self.periods) > 100000:
+                del self.periods[:50000]
+                del self.computes[:50000]
+
+    def _cycle(self, dt: float, publish_tail: int, last_status: float, last_code) -> tuple:
+        now = self._now()
+        with self._lock:
+            cmd = self._command
+            cmd_copy = ServoCommand(cmd.kind, cmd.stamp, cmd.twist, cmd.frame, cmd.joint_velocity, cmd.pose,
+                                    cmd.arm_angle_rate, cmd.arm_angle_rate_stamp)
+            measured = self._measured
+            measured_age = now - self._measured_time
+            pause = self._pause_request
+            self._pause_request = None
+            invalid, invalid_time, invalid_message = self._invalid, self._invalid_time, self._invalid_message
+            dirty, cfg = self._params_dirty, self._cfg
+            self._params_dirty = False
+        if dirty:
+            try:
+                self.servo.apply_params(self._core_params(cfg))
+            except ValueError as exc:
+                self.get_logger().error(f'parameters not applied: {exc}')
+        if pause is not None:
+            self.servo.set_paused(pause)
+        if measured is None or measured_age > cfg['joint_state_timeout']:
+            code = ServoCode.NO_JOINT_STATE
+            self._publish_status(now, code, 'no joint_states', '', invalid, None)
+            return code, 0, now, code
+        out = self.servo.step(cmd_copy, now, dt, measured)
+        active = out.active_input != '' and out.code not in (ServoCode.COMMAND_TIMEOUT, ServoCode.PAUSED)
+        if active and cfg['switch_driver_mode'] and not self._mode_requested and self._mode_client.service_is_ready():
+            self._mode_requested = True
+            self._mode_client.call_async(SetMode.Request(mode=SetMode.Request.VELOCITY))
+        if out.moving or active:
+            publish_tail = int(0.1 / self._period) + 1  # keep publishing (zeros) a little after the motion
+        if publish_tail > 0:
+            publish_tail -= 1
+            msg = fill_joint_state(JointState(), out.position, out.velocity, None, self.model.joint_names)
+            msg.header.stamp = ns_to_time(int(now * 1e9))
+            self._cmd_pub.publish(msg)
+        code, message = out.code, out.message
+        if out.active_input == '' and cmd_copy.kind is CommandKind.NONE and code is ServoCode.OK:
+            code, message = ServoCode.IDLE, 'no command yet'
+        if now - invalid_time <= cfg['invalid_status_hold']:
+            code, message = ServoCode.INVALID_COMMAND, invalid_message
+        if code != last_code or now - last_status >= self._status_period:
+            self._publish_status(now, code, message, out.active_input, invalid, out)
+            last_status = now
+        return code, publish_tail, last_status, code
+
+    def _publish_status(self, now: float, code: ServoCode, message: str, active: str, invalid: int, out) -> None:
+        st = ServoStatus()
+        st.header.stamp = ns_to_time(int(now * 1e9))
+        st.header.frame_id = names.BASE_FRAME
+        st.code = int(code)
+        st.message = message
+        st.active_input = active
+        st.invalid_commands = int(invalid)
+        if out is not None:
+            st.condition_number = float(out.condition_number)
+            st.arm_angle = float(out.arm_angle)
+            st.arm_angle_target = float(out.arm_angle_target)
+            st.velocity_scale = float(out.velocity_scale)
+            st.position_error = float(out.position_error)
+            st.orientation_error = float(out.orientation_error)
+        else:
+            st.condition_number = st.arm_angle = st.arm_angle_target = math.nan
+        self._status_pub.publish(st)
+
+    def destroy_node(self) -> None:
+        """Stop the loop thread, then destroy the node."""
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=2.0)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the servo node until SIGINT (style.md item 4)."""
+    if args is None:
+        args = sys.argv
+    if '--params-md' in args:
+        from pa10_msgs_py.params import markdown_table
+
+        print(markdown_table(SCHEMA))
+        return 0
+    rclpy.init(args=args)
+    node = None
+    executor = MultiThreadedExecutor(num_threads=2)
+    try:
+        node = ServoNode()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

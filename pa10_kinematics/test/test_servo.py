@@ -1,0 +1,346 @@
+"""Unit tests of the servo core (ROS-free): kinematics, each input, anti-drift, arm angle, limits.
+
+Every scenario runs the core on its own commanded state at 500 Hz (the commanded state is what the
+driver tracks), for at most a few simulated seconds. Tolerances are stated where they are used.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from pa10_kinematics import arm_angle, fk, frames, jacobian, load_model
+from pa10_kinematics.servo import (
+    CommandKind,
+    Servo,
+    ServoCode,
+    ServoCommand,
+    ServoParams,
+    dls_velocity,
+    thesis_velocity,
+)
+from pa10_kinematics.servo_kinematics import servo_kinematics
+
+M = load_model()
+DT = 0.002
+R_FORWARD = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+
+
+def start_pose(psi=math.pi / 3, p=(0.6, 0.0, 0.6)):
+    from pa10_kinematics.ik import ik
+
+    T = np.eye(4)
+    T[:3, :3] = R_FORWARD
+    T[:3, 3] = p
+    return ik(T, psi, model=M)
+
+
+def run(servo, command_at, duration, t0=0.0):
+    """Step ``servo`` for ``duration`` s; ``command_at(t)`` returns the ServoCommand (stamped by us)."""
+    outs = []
+    n = int(round(duration / DT))
+    for i in range(n):
+        t = t0 + i * DT
+        cmd = command_at(t)
+        outs.append(servo.step(cmd, t))
+    return outs
+
+
+def twist_cmd(v, frame='pa10_base_link'):
+    def at(t):
+        return ServoCommand(kind=CommandKind.TWIST, stamp=t, twist=np.asarray(v, float), frame=frame)
+    return at
+
+
+def none_cmd(t):
+    return ServoCommand()
+
+
+# --- kinematics ----------------------------------------------------------------------------------
+
+def test_servo_kinematics_matches_reference_functions():
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        q = rng.uniform(M.q_min, M.q_max)
+        k = servo_kinematics(q, M)
+        T = fk(q, M)
+        assert np.allclose(k.p, T[:3, 3], atol=1e-12)
+        assert np.allclose(k.R, T[:3, :3], atol=1e-12)
+        assert np.allclose(k.J, jacobian(q, M), atol=1e-12)
+        assert abs(math.remainder(k.psi - arm_angle(q, M), 2 * math.pi)) < 1e-10
+
+
+def test_arm_angle_jacobian_against_finite_differences():
+    rng = np.random.default_rng(8)
+    h = 1e-6
+    worst = 0.0
+    for _ in range(100):
+        q = rng.uniform(M.q_min, M.q_max)
+        if abs(math.sin(q[3])) < 0.1:
+            continue
+        k = servo_kinematics(q, M)
+        fd = np.array([math.remainder(arm_angle(q + h * e, M) - arm_angle(q - h * e, M), 2 * math.pi) / (2 * h)
+                       for e in np.eye(7)])
+        worst = max(worst, float(np.max(np.abs(fd - k.J_psi)) / max(1.0, float(np.max(np.abs(fd))))))
+        assert np.all(k.J_psi[4:] == 0.0)
+    assert worst < 1e-6  # central differences, h = 1e-6 rad
+
+
+def test_arm_angle_undefined_at_stretched_elbow():
+    q = M.ready_pose.copy()
+    q[3] = 0.0
+    k = servo_kinematics(q, M)
+    assert not k.psi_valid and math.isnan(k.psi) and np.all(k.J_psi == 0.0)
+
+
+def test_dls_equals_pseudo_inverse_away_from_singularity():
+    J = jacobian(M.ready_pose, M)
+    v = np.array([0.01, -0.02, 0.03, 0.1, 0.0, -0.1])
+    qd, s_min, s_max, lam2, kappa_v = dls_velocity(J, v, 0.02, 0.02)
+    assert lam2 == 0.0 and s_min > 0.02
+    assert np.allclose(qd, np.linalg.pinv(J) @ v, atol=1e-12)
+    assert np.allclose(qd, thesis_velocity(J, v), atol=1e-12)
+    assert 1.0 <= kappa_v <= s_max / s_min + 1e-9
+
+
+def test_dls_null_space_term_sets_arm_angle_rate_without_moving_the_flange():
+    q = start_pose()
+    k = servo_kinematics(q, M)
+    v = np.array([0.0, 0.02, 0.0, 0.0, 0.0, 0.0])
+    qd, *_ = dls_velocity(k.J, v, 0.02, 0.02, k.J_psi, 0.3, 0.0)
+    assert np.allclose(k.J @ qd, v, atol=1e-12)
+    assert abs(k.J_psi @ qd - 0.3) < 1e-9
+
+
+# --- inputs move the flange as commanded ---------------------------------------------------------
+
+def test_twist_in_base_frame_moves_the_flange_along_the_command():
+    s = Servo(model=M)
+    q0 = start_pose()
+    s.reset(q0)
+    v = np.array([0.0, 0.03, -0.02, 0.0, 0.0, 0.0])
+    run(s, twist_cmd(v), 1.0)
+    run(s, none_cmd, 2.5, 1.0)  # timeout: smooth halt onto the end of the commanded path, hold
+    T0, T1 = fk(q0, M), fk(s.q, M)
+    d = T1[:3, 3] - T0[:3, 3]
+    # Ends exactly where the commanded path ends (1 s of v), within 0.05 mm; orientation kept (1e-5 rad).
+    assert np.linalg.norm(d - v[:3] * 1.0) < 5e-5
+    assert np.linalg.norm(T1[:3, :3] - T0[:3, :3]) < 1e-5
+
+
+def test_twist_in_flange_frame_is_rotated_into_the_base():
+    s = Servo(model=M)
+    q0 = start_pose()
+    s.reset(q0)
+    run(s, twist_cmd([0.0, 0.0, 0.02, 0.0, 0.0, 0.0], 'pa10_flange'), 0.5)  # flange z = base +x here
+    run(s, none_cmd, 2.5, 0.5)
+    d = fk(s.q, M)[:3, 3] - fk(q0, M)[:3, 3]
+    assert np.allclose(d, [0.01, 0.0, 0.0], atol=5e-5)
+
+
+def test_pure_rotation_does_not_move_the_flange_point():
+    s = Servo(model=M)
+    q0 = start_pose()
+    s.reset(q0)
+    outs = run(s, twist_cmd([0, 0, 0, 0.0, 0.0, 0.3]), 1.0)
+    run(s, none_cmd, 2.5, 1.0)
+    p0 = fk(q0, M)[:3, 3]
+    worst = max(np.linalg.norm(fk(o.position, M)[:3, 3] - p0) for o in outs[::10])
+    assert worst < 2e-4  # < 0.2 mm during the rotation (anti-drift), at rest below 1 µm
+    assert np.linalg.norm(fk(s.q, M)[:3, 3] - p0) < 1e-6
+    R_err = fk(s.q, M)[:3, :3] @ fk(q0, M)[:3, :3].T
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(R_err) - 1) / 2)))
+    assert abs(angle - 0.3) < 1e-4
+
+
+def test_stop_holds_the_pose_exactly():
+    s = Servo(model=M)
+    s.reset(start_pose())
+    run(s, twist_cmd([0.02, 0.0, 0.0, 0.0, 0.0, 0.0]), 0.5)
+    zero = twist_cmd(np.zeros(6))
+    run(s, zero, 3.0, 0.5)  # the stop ramps, then settles onto the commanded end point
+    p_end = fk(start_pose(), M)[:3, 3] + [0.01, 0.0, 0.0]
+    p_stop = fk(s.q, M)[:3, 3].copy()
+    assert np.linalg.norm(p_stop - p_end) < 1e-7
+    outs = run(s, zero, 1.0, 3.5)
+    assert np.linalg.norm(fk(s.q, M)[:3, 3] - p_stop) < 1e-8  # held: < 10 nm over 1 s
+    assert max(np.max(np.abs(o.velocity)) for o in outs) < 1e-6
+
+
+def test_joint_jog_moves_the_named_joint():
+    s = Servo(model=M)
+    q0 = M.ready_pose.copy()
+    s.reset(q0)
+    jv = np.zeros(7)
+    jv[4] = 0.2
+
+    def at(t):
+        return ServoCommand(kind=CommandKind.JOINT_JOG, stamp=t, joint_velocity=jv)
+    run(s, at, 1.0)
+    run(s, none_cmd, 0.5, 1.0)
+    dq = s.q - q0
+    assert abs(dq[4] - 0.2) < 0.01  # ramps of the jerk-limited smoothing: < 0.01 rad short/long
+    assert np.all(np.abs(np.delete(dq, 4)) < 1e-5)  # the pose hold after the jog: < 1e-5 rad
+
+
+def test_pose_target_is_reached_within_tolerance():
+    p = ServoParams()
+    s = Servo(p, M)
+    q0 = start_pose()
+    s.reset(q0)
+    T = fk(q0, M).copy()
+    T[:3, 3] += [0.02, -0.01, 0.03]
+
+    def at(t):
+        return ServoCommand(kind=CommandKind.POSE, stamp=t, pose=T)
+    outs = run(s, at, 3.0)
+    Tf = fk(s.q, M)
+    assert np.linalg.norm(Tf[:3, 3] - T[:3, 3]) <= p.pose_linear_tolerance * 1.05
+    assert outs[-1].message == 'pose target reached'
+
+
+# --- arm angle ----------------------------------------------------------------------------------------
+
+def test_arm_angle_is_held_during_a_long_line_and_drifts_in_thesis_mode():
+    results = {}
+    for mode in ('normal', 'thesis'):
+        s = Servo(ServoParams(mode=mode), M)
+        q0 = start_pose(math.pi / 6, (0.6, -0.1, 0.5))
+        s.reset(q0)
+        run(s, twist_cmd([0.0, 0.05, 0.05, 0.0, 0.0, 0.0]), 4.0)
+        results[mode] = abs(math.remainder(arm_angle(s.q, M) - math.pi / 6, 2 * math.pi))
+    assert results['normal'] < 1e-4  # held to 0.006 deg over 0.28 m
+    assert results['thesis'] > 0.05  # the minimum-norm solution lets the elbow drift (> 3 deg)
+
+
+def test_arm_angle_follows_a_commanded_rate_with_the_flange_fixed():
+    s = Servo(model=M)
+    q0 = start_pose(0.5)
+    s.reset(q0)
+    rate = 0.2
+
+    def at(t):
+        return ServoCommand(arm_angle_rate=rate, arm_angle_rate_stamp=t)
+    outs = run(s, at, 2.0)
+    run(s, none_cmd, 0.5, 2.0)
+    assert outs[-1].active_input == 'arm_angle_rate'
+    dpsi = math.remainder(arm_angle(s.q, M) - 0.5, 2 * math.pi)
+    assert abs(dpsi - rate * 2.0) < 0.01  # the rate's ramps, < 0.6 deg
+    assert np.linalg.norm(fk(s.q, M)[:3, 3] - fk(q0, M)[:3, 3]) < 1e-5
+    assert np.linalg.norm(fk(s.q, M)[:3, :3] - fk(q0, M)[:3, :3]) < 1e-5
+
+
+# --- singularity -----------------------------------------------------------------------------------
+
+def _radial(q):
+    F = frames(q, M)
+    w = F[5, :3, 3] - F[0, :3, 3]
+    return w / np.linalg.norm(w)
+
+
+def test_driving_into_the_stretched_elbow_decelerates_and_halts_without_a_speed_spike():
+    s = Servo(model=M)
+    q0 = np.radians([0.0, 30.0, 0.0, 40.0, 0.0, 60.0, 0.0])
+    s.reset(q0)
+    u = _radial(q0)
+    outs = run(s, twist_cmd(np.r_[0.1 * u, 0, 0, 0]), 4.0)
+    codes = [o.code for o in outs]
+    assert ServoCode.DECELERATE_FOR_SINGULARITY in codes
+    assert codes[-1] is ServoCode.HALT_FOR_SINGULARITY
+    peak = max(float(np.max(np.abs(o.velocity) / M.velocity_limits)) for o in outs)
+    assert peak < 1.0  # no spike: every joint stays below its velocity limit
+    assert abs(math.sin(s.q[3])) > 0.05  # halted before the stretched elbow
+    assert np.max(np.abs(outs[-1].velocity)) < 1e-3
+    # Leaving: the opposite direction is allowed at once.
+    outs2 = run(s, twist_cmd(np.r_[-0.05 * u, 0, 0, 0]), 1.0, 4.0)
+    assert outs2[5].code is ServoCode.LEAVING_SINGULARITY
+    assert outs2[-1].velocity_scale == 1.0
+    assert abs(math.sin(s.q[3])) > abs(math.sin(outs[-1].position[3])) + 0.02
+
+
+# --- joint limits, timeout, invalid input, pause ---------------------------------------------------
+
+def test_joint_jog_stops_inside_the_joint_limit_margin():
+    p = ServoParams()
+    s = Servo(p, M)
+    q0 = M.ready_pose.copy()
+    q0[2] = M.q_max[2] - 0.3
+    s.reset(q0)
+    jv = np.zeros(7)
+    jv[2] = 1.0
+
+    def at(t):
+        return ServoCommand(kind=CommandKind.JOINT_JOG, stamp=t, joint_velocity=jv)
+    outs = run(s, at, 2.0)
+    stop = M.q_max[2] - p.joint_limit_margins[2]
+    assert max(o.position[2] for o in outs) <= stop + 1e-12
+    assert s.q[2] > stop - 0.01  # reached the stop point
+    assert ServoCode.JOINT_LIMIT in [o.code for o in outs]
+    acc = np.diff([o.velocity[2] for o in outs]) / DT
+    assert np.max(np.abs(acc)) <= M.acceleration_limits[2] * 1.01
+
+
+def test_stale_command_halts_smoothly_within_the_limits():
+    s = Servo(model=M)
+    s.reset(start_pose())
+    v = twist_cmd([0.0, 0.1, 0.0, 0.0, 0.0, 0.0])
+    run(s, v, 0.5)
+    stamp = 0.5
+
+    def stale(t):
+        return ServoCommand(kind=CommandKind.TWIST, stamp=stamp, twist=np.array([0.0, 0.1, 0, 0, 0, 0]))
+    outs = run(s, stale, 3.0, 0.5)
+    timed_out = [o for o in outs if o.code is ServoCode.COMMAND_TIMEOUT]
+    assert timed_out and outs[-1].code is ServoCode.COMMAND_TIMEOUT
+    vel = np.array([o.velocity for o in outs])
+    acc = np.diff(vel, axis=0) / DT
+    assert np.all(np.abs(acc) <= M.acceleration_limits * 1.01)
+    assert np.max(np.abs(vel[-1])) < 1e-5
+
+
+def test_invalid_commands_are_refused_and_do_not_move_the_arm():
+    s = Servo(model=M)
+    q0 = start_pose()
+    s.reset(q0)
+    bad = [
+        ServoCommand(kind=CommandKind.TWIST, stamp=0.0, twist=np.array([np.nan, 0, 0, 0, 0, 0])),
+        ServoCommand(kind=CommandKind.TWIST, stamp=0.0, twist=np.zeros(6), frame='world'),
+        ServoCommand(kind=CommandKind.JOINT_JOG, stamp=0.0, joint_velocity=np.full(7, np.inf)),
+        ServoCommand(kind=CommandKind.POSE, stamp=0.0, pose=np.full((4, 4), 2.0)),
+    ]
+    for cmd in bad:
+        out = s.step(cmd, 0.0)
+        assert out.code is ServoCode.INVALID_COMMAND and out.message
+    assert np.allclose(s.q, q0, atol=1e-12)
+
+
+def test_pause_halts_and_resume_moves_again():
+    s = Servo(model=M)
+    s.reset(start_pose())
+    v = twist_cmd([0.0, 0.05, 0.0, 0.0, 0.0, 0.0])
+    run(s, v, 0.3)
+    s.set_paused(True)
+    outs = run(s, v, 0.5, 0.3)
+    assert outs[-1].code is ServoCode.PAUSED and np.max(np.abs(outs[-1].velocity)) < 1e-6
+    s.set_paused(False)
+    outs = run(s, v, 0.3, 0.8)
+    assert outs[-1].code is ServoCode.OK and np.max(np.abs(outs[-1].velocity)) > 1e-3
+
+
+def test_measured_state_initialises_and_resynchronises():
+    s = Servo(model=M)
+    out = s.step(ServoCommand(), 0.0)
+    assert out.code is ServoCode.NO_JOINT_STATE
+    q0 = start_pose()
+    s.step(ServoCommand(), 0.0, measured=q0)
+    assert np.allclose(s.q, q0)
+    q1 = q0 + 0.2
+    s.step(ServoCommand(), 0.002, measured=q1)
+    assert np.max(np.abs(s.q - q1)) < 1e-6
+
+
+def test_invalid_parameters_are_refused():
+    with pytest.raises(ValueError):
+        Servo(ServoParams(singularity_lower=40.0, singularity_hard=30.0), M)
+    with pytest.raises(ValueError):
+        Servo(ServoParams(mode='fast'), M)
