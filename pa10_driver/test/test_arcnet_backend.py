@@ -4,6 +4,7 @@ and over UDP on 127.0.0.1 with the threaded emulator server."""
 
 import socket
 import struct
+import time
 
 import numpy as np
 import pytest
@@ -396,3 +397,22 @@ def test_exchange_never_raises_on_a_malformed_command():
     r2.be.open()
     st = r2.be.exchange(None, CYCLE)  # not even a command: reported, not raised
     assert st.missed and 'internal error' in st.fault
+
+
+def test_over_udp_late_reply_is_missed_then_skipped():
+    emu = ControllerEmulator(EmulatorConfig(watchdog=1.0, missed_cycles=100), model=MODEL)
+    with EmulatorServer(emu, port=0) as srv:
+        be = ArcnetBackend(MODEL, ArcnetConfig(udp_port=srv.port, reply_timeout=0.05, max_missed=5))
+        be.open()
+        assert not be.exchange(velocity(), CYCLE).missed, be.last_error
+        be.config.reply_timeout = 0.01
+        emu.inject('delay', seconds=0.03, n=1)  # the server's delayed-reply queue
+        assert be.exchange(velocity(), CYCLE).missed
+        be.config.reply_timeout = 0.05
+        deadline = time.monotonic() + 5.0
+        while be.stats.stale == 0 and time.monotonic() < deadline:  # cycle on until the late reply shows up
+            st = be.exchange(velocity(), CYCLE)
+            assert not st.missed and st.fault == '', be.last_error
+        assert be.stats.stale >= 1 and be.stats.timeouts == 1
+        assert any('delayed' in t for t in emu.event_texts())
+        be.close()
