@@ -13,6 +13,12 @@ Writers compared:
 * ``ours zstd, no fsync`` and ``ours none`` (no compression, no fsync);
 * ``rosbags zstd`` (``CompressionMode.STORAGE``: zstd chunks) and ``rosbags none``.
 
+Live part (``--live-seconds``, 0 to skip): the ``record`` executable records the 7 suite topics
+(``test/bag_test_publisher.py`` in another process: 2 × 500 Hz + 4 × 100 Hz + latched
+``robot_description``) over loopback DDS in a private domain; figures: messages lost per topic and
+the recorder's CPU (user + system from ``/proc``), once with the suite's own publisher QoS (history
+10, commands 1) and once with 1000-deep publisher history.
+
 Exits 0; figures are printed (and written to ``bench/results/bench_bag.json``), never asserted.
 Usage: ``scripts/with_env.sh python bench/bench_bag.py [--seconds 30] [--repeat 3]``
 """
@@ -21,7 +27,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
 import shutil
+import signal
+import subprocess
+import sys
 import statistics
 import tempfile
 import time
@@ -107,10 +118,55 @@ def measure(fn, path: Path) -> tuple[float, float]:
     return time.perf_counter() - wall, time.process_time() - cpu
 
 
+def _cpu_s(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def live(seconds: float, depth: int, tmp: Path) -> dict:
+    """Record the helper's suite traffic with the real ``record`` process; losses and recorder CPU."""
+    from pa10_msgs_py.testing import executable_path, reserved_domain_id
+
+    helper = Path(__file__).resolve().parents[1] / 'test' / 'bag_test_publisher.py'
+    out = tmp / f'live{depth}'
+    with reserved_domain_id() as dom:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        pub = subprocess.Popen([sys.executable, '-P', str(helper), '--duration', str(seconds), '--depth', str(depth)],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, text=True)
+        rec = subprocess.Popen([executable_path('pa10_msgs_py', 'record'), '-o', str(out), '--progress-period', '0.5',
+                                'robot_description', 'joint_states', 'command/velocity', 'driver_state',
+                                'kinematic_state', 'servo/status', 'servo/twist'],
+                               stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, text=True)
+        lines = []
+        for line in pub.stdout:  # the helper prints its counts, then 'done'
+            lines.append(line)
+            if line.startswith('done') or line.startswith('no subscribers'):
+                break
+        published = {'/' + t: int(n) for t, n in re.findall(r'published (\S+) (\d+)', ''.join(lines))}
+        deadline = time.monotonic() + 30.0
+        recorded: dict[str, int] = {}
+        for line in rec.stdout:  # wait for the progress line to show everything written (or stall)
+            recorded = {t: int(n) for t, n in re.findall(r'(/\S+) [\d.]+ Hz \((\d+)\)', line)}
+            if all(recorded.get(t, 0) >= n for t, n in published.items()) or time.monotonic() > deadline:
+                break
+            if time.monotonic() > deadline - 25.0 and line.count('0.0 Hz') == len(recorded):
+                break  # nothing more is arriving: the rest was lost
+        cpu = _cpu_s(rec.pid)
+        rec.send_signal(signal.SIGINT)
+        rec.communicate(timeout=30)
+        pub.send_signal(signal.SIGINT)
+        pub.communicate(timeout=30)
+    counts = {t: i.message_count for t, i in bag.BagReader(out).topics.items()}
+    lost = {t: n - counts.get(t, 0) for t, n in published.items()}
+    return {'published': published, 'recorded': counts, 'lost': lost, 'recorder_cpu_s': cpu,
+            'recorder_cpu_fraction': cpu / seconds}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--seconds', type=float, default=30.0, help='seconds of suite traffic to write')
     parser.add_argument('--repeat', type=int, default=3, help='runs per writer (the best is reported)')
+    parser.add_argument('--live-seconds', type=float, default=10.0, help='live recording time [s]; 0 = skip')
     args = parser.parse_args()
 
     t = time.perf_counter()
@@ -158,10 +214,20 @@ def main() -> int:
           f'{ours["cpu_s"] / peer["cpu_s"]:.2f}x CPU time (the machine is shared: CPU time is the steadier figure); '
           f'suite traffic is {len(messages) / args.seconds:.0f} msgs/s, '
           f'so our writer has {ours["msgs_per_s"] / (len(messages) / args.seconds):.0f}x headroom')
+    live_results = {}
+    if args.live_seconds > 0:
+        with tempfile.TemporaryDirectory(prefix='bench_bag_live_') as tmp:
+            for depth, label in ((0, 'suite QoS (history 10 / 1)'), (1000, 'publisher history 1000')):
+                r = live(args.live_seconds, depth, Path(tmp))
+                live_results[label] = r
+                total = sum(r['published'].values())
+                print(f'\nlive record, {args.live_seconds:.0f} s, {label}: {total} published, '
+                      f'{sum(r["lost"].values())} lost {r["lost"]}; recorder CPU {r["recorder_cpu_s"]:.2f} s '
+                      f'({100 * r["recorder_cpu_fraction"]:.0f} % of one core, including start-up)')
     out = Path(__file__).resolve().parent / 'results' / 'bench_bag.json'
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({'messages': len(messages), 'payload_bytes': payload, 'seconds': args.seconds,
-                               'results': results}, indent=2))
+                               'results': results, 'live': live_results}, indent=2))
     return 0
 
 

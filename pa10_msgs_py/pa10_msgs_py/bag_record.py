@@ -176,7 +176,7 @@ class Recorder(Node):
         put = self._queue.put
 
         def on_message(data: bytes, info: dict, topic: str = name) -> None:
-            put((topic, data, info['received_timestamp'], info['source_timestamp']))
+            put((topic, data, info['received_timestamp'] or time.time_ns(), info['source_timestamp']))
 
         qos = request_qos(offers, self.cfg['queue_depth'])
         self._subs[name] = self.create_subscription(cls, name, on_message, qos, raw=True)
@@ -225,14 +225,18 @@ class Recorder(Node):
     # --- progress and finish ---
 
     def progress_line(self) -> str:
-        """``recording <bag>: N msgs, X MB, T s | /topic R Hz (n) | ...`` (rates since the last line)."""
+        """``recording <bag>: N msgs, X MB, T s, queue Q | /topic R Hz (n) | ...``.
+
+        Counts are messages written; rates are since the previous line; ``queue`` is what the
+        writer thread has still to write.
+        """
         now = time.monotonic()
         t_last, _n_last, counts_last = self._last_progress
         dt = max(now - t_last, 1e-9)
         counts = dict(self.counts)
         total = sum(counts.values())
         parts = [f'recording {self.output}: {total} msgs, {self.writer.bytes_written / 1e6:.2f} MB, '
-                 f'{now - self._start:.1f} s']
+                 f'{now - self._start:.1f} s, queue {self._queue.qsize()}']
         for topic, n in sorted(counts.items()):
             parts.append(f'{topic} {(n - counts_last.get(topic, 0)) / dt:.1f} Hz ({n})')
         self._last_progress = (now, total, counts)

@@ -40,6 +40,9 @@ def test_recorder_declares_its_schema(context, tmp_path):
         assert node.get_parameter('max_bag_duration').value == 5.0
         assert node.get_parameter('compression').value == 'zstd'
         assert not node.set_parameters([rclpy.parameter.Parameter('compression', value='lz4')])[0].successful
+        with pytest.raises(bag.UnknownTypeError, match="foo_msgs/msg/Bar.*No module named 'foo_msgs'"):
+            node._subscribe('/foreign', 'foo_msgs/msg/Bar', [STATE_QOS])
+        assert '/foreign' not in node.writer.topics
     finally:
         node.finish()
         node.destroy_node()
