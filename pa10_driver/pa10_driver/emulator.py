@@ -31,6 +31,7 @@ Axis numbers in the fault API are slots 0..6 (S1..W2). No rclpy here.
 from __future__ import annotations
 
 import argparse
+import collections
 import contextlib
 import dataclasses
 import heapq
@@ -53,6 +54,9 @@ from pa10_driver.arcnet.transport import Transport
 from pa10_driver.backend import N_AXES, AxisCommand, AxisMode
 
 _log = logging.getLogger('pa10_driver.emulator')
+
+#: Entries kept in :attr:`ControllerEmulator.events` (a long injected delay logs every reply).
+EVENT_LOG_LENGTH = 10000
 
 #: Slots in use per controller type (a 6C leaves slot 2 zero).
 SLOTS_IN_USE = {'7C': np.ones(N_AXES, dtype=bool), '6C': np.array([1, 1, 0, 1, 1, 1, 1], dtype=bool)}
@@ -232,7 +236,8 @@ class ControllerEmulator:
             raise ValueError(f'initial_positions must have {N_AXES} values, got {q0.shape}')
         self._q0 = q0
         self._physics_factory = physics_factory or self._default_physics
-        self.events: list[tuple[float, str]] = []
+        #: The emulator's log: ``(time [s], text)``, the newest :data:`EVENT_LOG_LENGTH` entries.
+        self.events: collections.deque[tuple[float, str]] = collections.deque(maxlen=EVENT_LOG_LENGTH)
         self.stats = {'frames': 0, 'replies': 0, 'dropped': 0, 'ignored': 0, 'ticks': 0, 'c_frames': 0,
                       'rejected': 0}
         self._triggers: list[_Trigger] = []
@@ -765,7 +770,7 @@ class ControllerEmulator:
                 'command_speed': self._command.speed.tolist(),
                 'comm_status': int(comm),
                 'stats': dict(self.stats),
-                'events': [t for _, t in self.events[-20:]],
+                'events': [t for _, t in list(self.events)[-20:]],
             }
 
 
