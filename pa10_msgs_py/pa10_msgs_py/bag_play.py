@@ -16,7 +16,8 @@
 * ``wait_for_subscribers`` holds the start until every publisher has that many subscribers
   (bounded by ``wait_timeout``; transient-local publishers excepted, since late subscribers get
   their messages anyway), then ``delay`` seconds pass before the first message.
-* At the end a summary is printed (messages, and how late they went out: median, p99, max).
+* At the end the player waits (at most ``ack_timeout``) until reliable subscribers acknowledged every
+  message, then prints a summary (messages, and how late they went out: median, p99, max).
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ SCHEMA = (
           'history depth of the publishers of volatile topics (rosbag2: 10; deeper loses nothing when a '
           'reliable subscriber lags at high rates); transient-local topics keep 10', '', (1, 1_000_000),
           read_only=True),
+    Param('ack_timeout', 5.0, 'at the end, wait this long at most for reliable subscribers to acknowledge '
+          'every message', 's', (0.0, 3600.0), read_only=True),
     Param('wait_timeout', 10.0, 'longest wait for wait_for_subscribers (then play anyway)', 's', (0.0, 3600.0),
           read_only=True),
 )
@@ -162,6 +165,16 @@ class Player(Node):
                 return
             self._stop.wait(0.01)  # polling the graph with a bound
 
+    def _wait_for_acks(self) -> None:
+        """Let reliable subscribers receive the last messages before the process exits."""
+        deadline = time.monotonic() + self.cfg['ack_timeout']
+        for name, pub in self.publishers_.items():
+            if pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+                continue
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9))):
+                self.get_logger().warning(f'{name}: not every subscriber acknowledged the last messages')
+
     def _play(self) -> None:
         try:
             self._wait_for_subscribers()
@@ -172,6 +185,7 @@ class Player(Node):
             bag_start = self.reader.start_time_ns + int(self.cfg['start_offset'] * 1e9)
             while not self._stop.is_set():
                 wall_start = time.monotonic_ns()
+                played_before = self.published
                 for raw in self.reader.raw_messages(names, start_ns=bag_start):
                     target = wall_start + (raw.log_time_ns - bag_start) / rate
                     remaining = (target - time.monotonic_ns()) * 1e-9
@@ -182,8 +196,9 @@ class Player(Node):
                     self.publishers_[raw.topic].publish(raw.data)
                     self.lateness.append((time.monotonic_ns() - target) * 1e-9)
                     self.published += 1
-                if not self.cfg['loop']:
+                if not self.cfg['loop'] or self.published == played_before:  # nothing to loop over
                     break
+            self._wait_for_acks()
         except Exception as exc:  # noqa: BLE001 - reported, and main() exits non-zero
             self.get_logger().error(f'playback failed: {exc}')
             self.error = exc

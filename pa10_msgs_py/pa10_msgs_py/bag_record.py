@@ -56,6 +56,10 @@ from pa10_msgs_py.params import Param, declare, values
 
 #: ``topics`` value meaning every topic in the graph.
 ALL_TOPICS = '*'
+#: Longest wait of the writer thread for a message before it checks whether a chunk is due [s].
+_WRITER_POLL = 0.05
+#: Most messages the writer thread writes per lock acquisition.
+_WRITER_BATCH = 1000
 #: Topics never recorded with ``topics: ['*']`` (every node has them; rosbag2 skips them too).
 _IGNORED = ('/parameter_events', '/rosout')
 
@@ -189,7 +193,7 @@ class Recorder(Node):
         get = self._queue.get
         while True:
             try:
-                item = get(timeout=0.05)
+                item = get(timeout=_WRITER_POLL)
             except queue.Empty:
                 with self._lock:
                     if not self.writer.topics:
@@ -201,7 +205,7 @@ class Recorder(Node):
                 continue
             batch = [item]
             try:
-                while len(batch) < 1000:
+                while len(batch) < _WRITER_BATCH:
                     batch.append(self._queue.get_nowait())
             except queue.Empty:
                 pass
