@@ -19,6 +19,10 @@ Live part (``--live-seconds``, 0 to skip): the ``record`` executable records the
 the recorder's CPU (user + system from ``/proc``), once with the suite's own publisher QoS (history
 10, commands 1) and once with 1000-deep publisher history.
 
+Playback part (``--play-seconds``, 0 to skip): the ``play`` executable replays 500 Hz
+``joint_states`` at rate 1 and 4; figures: publish-time error against the bag's timing (median,
+p95, p99, max) and the player's own lateness summary.
+
 Exits 0; figures are printed (and written to ``bench/results/bench_bag.json``), never asserted.
 Usage: ``scripts/with_env.sh python bench/bench_bag.py [--seconds 30] [--repeat 3]``
 """
@@ -162,11 +166,64 @@ def live(seconds: float, depth: int, tmp: Path) -> dict:
             'recorder_cpu_fraction': cpu / seconds}
 
 
+def play_timing(seconds: float, rate: float, tmp: Path) -> dict:
+    """Play ``seconds`` of 500 Hz joint_states with the real ``play`` process; timing errors [ms].
+
+    Error = publish time (DDS source timestamp, seen by a subscriber in this process) minus the
+    bag's log time scaled by ``rate``, both relative to the first message, minus their median.
+    """
+    import threading
+
+    import numpy as np
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from pa10_msgs_py.names import STATE_RECORD_QOS
+    from pa10_msgs_py.testing import executable_path, reserved_domain_id
+
+    path = tmp / f'play{rate}'
+    n = int(seconds * 1e9 / TICK_NS)
+    with bag.BagWriter(path) as w:
+        w.add_topic('joint_states', 'sensor_msgs/msg/JointState', [STATE_QOS])
+        for i in range(n):
+            w.write_message('joint_states', JointState(position=[float(i)]), T0 + i * TICK_NS)
+    with reserved_domain_id() as dom:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(dom), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+        ctx = Context()
+        rclpy.init(context=ctx, domain_id=dom)
+        node = Node('bench_play', context=ctx)
+        got: list[tuple[int, int]] = []
+        node.create_subscription(JointState, 'joint_states',
+                                 lambda m, info: got.append((int(m.position[0]), info['source_timestamp'])),
+                                 STATE_RECORD_QOS)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        thread = threading.Thread(target=ex.spin, daemon=True)
+        thread.start()
+        play = subprocess.run([executable_path('pa10_msgs_py', 'play'), str(path), '--rate', str(rate),
+                               '--wait-for-subscribers', '1'], env=env, capture_output=True, text=True, timeout=120)
+        ex.shutdown()
+        node.destroy_node()
+        thread.join(5.0)
+        rclpy.try_shutdown(context=ctx)
+    seq = np.array([s for s, _ in got])
+    sent = np.array([t for _, t in got], dtype=np.int64)
+    err = (sent - sent[0]) * 1e-9 - (seq - seq[0]) * TICK_NS * 1e-9 / rate
+    err = np.abs(err - np.median(err)) * 1e3
+    summary = play.stdout.strip().splitlines()[-1] if play.stdout.strip() else play.stderr[-300:]
+    return {'messages': n, 'received': len(got), 'median_ms': float(np.median(err)),
+            'p95_ms': float(np.percentile(err, 95)), 'p99_ms': float(np.percentile(err, 99)),
+            'max_ms': float(err.max()), 'player_summary': summary}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--seconds', type=float, default=30.0, help='seconds of suite traffic to write')
     parser.add_argument('--repeat', type=int, default=3, help='runs per writer (the best is reported)')
     parser.add_argument('--live-seconds', type=float, default=10.0, help='live recording time [s]; 0 = skip')
+    parser.add_argument('--play-seconds', type=float, default=5.0, help='playback timing run [s]; 0 = skip')
     args = parser.parse_args()
 
     t = time.perf_counter()
@@ -224,10 +281,19 @@ def main() -> int:
                 print(f'\nlive record, {args.live_seconds:.0f} s, {label}: {total} published, '
                       f'{sum(r["lost"].values())} lost {r["lost"]}; recorder CPU {r["recorder_cpu_s"]:.2f} s '
                       f'({100 * r["recorder_cpu_fraction"]:.0f} % of one core, including start-up)')
+    play_results = {}
+    if args.play_seconds > 0:
+        with tempfile.TemporaryDirectory(prefix='bench_bag_play_') as tmp:
+            for rate in (1.0, 4.0):
+                r = play_timing(args.play_seconds, rate, Path(tmp))
+                play_results[f'rate {rate}'] = r
+                print(f'\nplay {args.play_seconds:.0f} s of 500 Hz joint_states at rate {rate}: {r["received"]} of '
+                      f'{r["messages"]} received; publish-time error median {r["median_ms"]:.3f} ms, '
+                      f'p95 {r["p95_ms"]:.3f} ms, p99 {r["p99_ms"]:.3f} ms, max {r["max_ms"]:.3f} ms\n  {r["player_summary"]}')
     out = Path(__file__).resolve().parent / 'results' / 'bench_bag.json'
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({'messages': len(messages), 'payload_bytes': payload, 'seconds': args.seconds,
-                               'results': results, 'live': live_results}, indent=2))
+                               'results': results, 'live': live_results, 'play': play_results}, indent=2))
     return 0
 
 

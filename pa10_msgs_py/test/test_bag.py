@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ament_index_python.packages import get_package_share_directory
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from mcap.exceptions import EndOfFile
@@ -271,7 +272,7 @@ def test_file_carries_what_rosbag2_jazzy_reads(tmp_path):
         metadata = list(reader.iter_metadata())
         assert [(m.name, m.metadata) for m in metadata] == [('rosbag2', {'ROS_DISTRO': 'jazzy'})]
     js = schemas['sensor_msgs/msg/JointState'].data.decode()
-    share = Path(__import__('ament_index_python').get_package_share_directory('sensor_msgs'))
+    share = Path(get_package_share_directory('sensor_msgs'))
     assert js.startswith((share / 'msg' / 'JointState.msg').read_text())
     sep = '\n' + '=' * 80 + '\n'
     assert js.count(sep) == 2
