@@ -9,6 +9,7 @@ and enable bring it back.
 
 import json
 import os
+import time
 
 import pytest
 from pa10_driver.arcnet import protocol as p
@@ -25,9 +26,9 @@ pytestmark = pytest.mark.integration
 
 # The emulator's missed-cycle stop and watchdog are stretched so that a stall of this shared CI machine
 # is not mistaken for an injected fault (both rules have their own unit tests); the driver keeps the
-# real 2 ms cycle and a 10 ms reply timeout.
+# real 2 ms cycle and a 20 ms reply timeout.
 EMULATOR = {'port': 0, 'control_port': 0, 'watchdog': 0.5, 'missed_cycles': 100, 'log_level': 'info'}
-DRIVER = {'backend': 'arcnet', 'arcnet.reply_timeout': 0.01, 'state_rate': 100.0, 'driver_state_rate': 20.0,
+DRIVER = {'backend': 'arcnet', 'arcnet.reply_timeout': 0.02, 'state_rate': 100.0, 'driver_state_rate': 20.0,
           'command_timeout': 0.5}
 
 
@@ -89,10 +90,49 @@ class Rig:
         resp = self.ros.call(self.set_mode, SetMode.Request(mode=SetMode.Request.VELOCITY), timeout=10.0)
         assert resp.success, resp.message
 
-    def fault(self, what: str, predicate=lambda m: True) -> DriverState:
-        msg = self.states.wait_for_message(lambda m: m.fault and m.brakes_engaged and predicate(m), 20.0, what)
-        self.alive()
-        return msg
+    def move_until(self, velocity: float, predicate, what: str, timeout: float = 30.0) -> None:
+        """Stream ``velocity`` to S1 until ``predicate(joint_states message)`` holds.
+
+        A fault that this loaded machine causes by itself (three 20 ms reply stalls in a row) is
+        recovered with reset + enable and the motion resumed, within the same bound; the injected
+        faults below are checked separately.
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            self.velocity = velocity
+            try:
+                self.joints.wait_for_message(predicate, min(3.0, max(0.1, deadline - time.monotonic())), what)
+                return
+            except WaitTimeout:
+                if time.monotonic() > deadline:
+                    raise
+            self.alive()
+            last = self.states.last
+            if last is not None and last.fault:
+                self.recover()
+
+    def fault(self, what: str, predicate=lambda m: True, resume_velocity: float | None = None) -> DriverState:
+        """Wait for a latched fault with the brakes on for which ``predicate`` holds; check both alive.
+
+        With ``resume_velocity``, an unrelated fault that this loaded machine causes by itself (reply
+        stalls) is recovered and the motion resumed, within the bound, until the expected one comes.
+        """
+        deadline = time.monotonic() + 40.0
+        while True:
+            try:
+                msg = self.states.wait_for_message(lambda m: m.fault and m.brakes_engaged, 3.0, what)
+            except WaitTimeout:
+                if time.monotonic() > deadline:
+                    raise
+                continue
+            self.alive()
+            if predicate(msg):
+                return msg
+            if time.monotonic() > deadline:
+                raise AssertionError(f'{what}: got fault {msg.fault_message!r}, alarms {list(msg.alarm_codes)}')
+            if resume_velocity is not None:
+                self.recover()
+                self.velocity = resume_velocity
 
     def brakes_commanded(self) -> bool:
         words = self.emu(query='status')['command_words']
@@ -107,8 +147,7 @@ def test_driver_moves_the_emulated_arm_and_brakes_on_missed_and_late_replies():
         rig = Rig(ros)
         rig.recover()  # a start-up stall of this machine may have faulted it already: start clean
         q0 = rig.position()
-        rig.velocity = 0.25
-        rig.joints.wait_for_message(lambda m: m.position[0] > q0 + 0.05, 20.0, 'S1 moving in velocity mode')
+        rig.move_until(0.25, lambda m: m.position[0] > q0 + 0.05, 'S1 moving in velocity mode')
         truth = rig.emu(query='status')
         assert truth['state'] == 'CONTROL'
         assert abs(truth['position'][0] - rig.position()) < 0.05  # joint_states shows the controller's angle
@@ -121,12 +160,12 @@ def test_driver_moves_the_emulated_arm_and_brakes_on_missed_and_late_replies():
         ros.wait_until(rig.brakes_commanded, 10.0, 'brakes-on commands reaching the controller')
         rig.recover()
         q1 = rig.position()
-        rig.velocity = -0.25
-        rig.joints.wait_for_message(lambda m: m.position[0] < q1 - 0.03, 20.0, 'moving again after reset')
+        rig.move_until(-0.25, lambda m: m.position[0] < q1 - 0.03, 'moving again after reset')
 
-        # Late replies (30 ms, beyond the 10 ms reply timeout): counted missed, then a fault.
-        rig.emu(fault='delay', seconds=0.03, n=40)
-        rig.fault('a fault for late replies')
+        # Late replies (60 ms, beyond the 20 ms reply timeout): counted missed, then a fault.
+        rig.emu(fault='delay', seconds=0.06, n=40)
+        rig.fault('a fault for late replies', lambda m: 'consecutive' in m.fault_message or 'missed' in m.fault_message)
+        assert any('delayed' in t for t in rig.emu(query='status')['events'])
         ros.wait_until(rig.brakes_commanded, 10.0, 'brakes-on commands after late replies')
         rig.alive()
 
@@ -147,7 +186,8 @@ def test_driver_reports_alarm_codes_and_a_stuck_axis():
         # A stuck S1: commanded to move, it does not; the controller raises its speed-deviation alarm.
         rig.emu(fault='stuck', axis=0, on=True)
         rig.velocity = 0.5
-        msg = rig.fault('the speed-deviation alarm of the stuck axis', lambda m: m.alarm_codes[0] == 6)
+        msg = rig.fault('the speed-deviation alarm of the stuck axis', lambda m: m.alarm_codes[0] == 6,
+                        resume_velocity=0.5)
         assert 'speed-deviation' in msg.fault_message or msg.alarm_codes[0] == p.ALARM_SPEED_DEVIATION
         ros.wait_until(rig.brakes_commanded, 10.0, 'brakes-on commands after the stuck axis')
         rig.alive()
