@@ -187,6 +187,11 @@ def test_sigkill_leaves_a_bag_readable_up_to_the_last_chunk(tmp_path):
             assert channel.topic == '/joint_states'
             seen += 1
     assert seen == n
+    # recover_bag rewrites it into a complete bag that the independent reader opens.
+    summary = bag.recover_bag(out, tmp_path / 'recovered')
+    assert summary.message_count == n
+    with RosbagsReader(tmp_path / 'recovered') as r:
+        assert r.message_count == n
 
 
 # --- play ----------------------------------------------------------------------------------------

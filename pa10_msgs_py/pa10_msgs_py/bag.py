@@ -600,7 +600,8 @@ class BagWriter:
         return self._bytes_closed + (self._file.tell() if self._file is not None else 0)
 
     def add_topic(self, name: str, type_name: str, offered_qos_profiles: Sequence[Any] = (),
-                  type_description_hash: str | None = None, definition: str | None = None) -> TopicInfo:
+                  type_description_hash: str | None = None, definition: str | None = None,
+                  definition_encoding: str = 'ros2msg') -> TopicInfo:
         """Add a topic (a channel, and its type's schema if new).
 
         Args:
@@ -609,6 +610,7 @@ class BagWriter:
             offered_qos_profiles: The publishers' QoS profiles (rclpy ``QoSProfile`` or dicts).
             type_description_hash: ``RIHS01_...``; default: from the installed ``.json``.
             definition: ``ros2msg`` schema text; default: from the installed ``.msg`` files.
+            definition_encoding: Schema encoding of ``definition`` (``ros2msg``, ``ros2idl``).
 
         Raises:
             UnknownTypeError: the type is not installed (and no definition/hash was given).
@@ -631,7 +633,8 @@ class BagWriter:
         if type_description_hash is None:
             type_description_hash = type_hash(type_name)
         topic = TopicInfo(name=name, type=type_name, offered_qos_profiles=[qos_dict(q) for q in offered_qos_profiles],
-                          type_description_hash=type_description_hash, schema=definition)
+                          type_description_hash=type_description_hash, schema=definition,
+                          schema_encoding=definition_encoding)
         self._topics[name] = topic
         self._register(topic)
         return topic
@@ -1152,6 +1155,31 @@ class BagReader:
         self.close()
 
 
+def recover_bag(src: str | os.PathLike, dst: str | os.PathLike, **writer_options: Any) -> BagSummary:
+    """Rewrite a bag whose recorder was killed into a complete one (what ``ros2 bag reindex`` is for).
+
+    Reads ``src`` with ``recover=True`` (every file up to its last complete chunk) and writes every
+    readable message, with its topics' schemas, hashes and QoS, into a new bag folder ``dst`` with
+    summary, indexes and ``metadata.yaml``, so that any reader (rosbags, ``ros2 bag play``) opens it.
+
+    Args:
+        src: The damaged bag folder or ``.mcap`` file.
+        dst: The bag folder to create.
+        **writer_options: :class:`BagWriter` options (compression, splitting, ...).
+
+    Returns:
+        The summary of ``dst``.
+    """
+    reader = BagReader(src, recover=True)
+    with BagWriter(dst, ros_distro=reader.ros_distro, **writer_options) as w:
+        for t in reader.topics.values():
+            w.add_topic(t.name, t.type, t.offered_qos_profiles, type_description_hash=t.type_description_hash,
+                        definition=t.schema, definition_encoding=t.schema_encoding)
+        for raw in reader.raw_messages():
+            w.write(raw.topic, raw.data, raw.log_time_ns, raw.publish_time_ns)
+    return w.summary()
+
+
 # --- numpy arrays for analysis -------------------------------------------------------------------
 
 @dataclasses.dataclass
@@ -1260,5 +1288,5 @@ __all__ = [
     'BagArrays', 'BagError', 'BagFormatError', 'BagNotFoundError', 'BagReader', 'BagSummary', 'BagWriteError',
     'BagWriter', 'FileInfo', 'RawMessage', 'TopicInfo', 'UnknownTopicError', 'UnknownTypeError',
     'dump_qos_profiles', 'message_class', 'message_definition', 'normalize_type_name', 'parse_qos_profiles',
-    'qos_dict', 'read_arrays', 'serialized_bytes', 'type_hash',
+    'qos_dict', 'read_arrays', 'recover_bag', 'serialized_bytes', 'type_hash',
 ]

@@ -26,6 +26,7 @@ Behaviour (the ``ros2 bag record`` behaviour the suite needs, without rosbag2):
   ``NonSeekingReader``); at most the last ``max_chunk_interval`` seconds of messages are lost
   (with ``fsync`` true, also on power loss). ``metadata.yaml`` is written at each split and at the
   end, so after a kill it lists the files finished so far (or is missing before the first split).
+  :func:`pa10_msgs_py.bag.recover_bag` rewrites such a bag into a complete one for other tools.
 """
 
 from __future__ import annotations

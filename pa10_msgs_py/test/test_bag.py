@@ -386,6 +386,9 @@ def test_recovery_of_a_file_cut_in_a_chunk(tmp_path):
         msgs = [m for _, m, _ in r.messages()]
         assert [m.position[0] for m in msgs] == [float(i) for i in range(count)]
         assert msgs[-1] == joint_state(count - 1)
+        fixed = bag.recover_bag(dst.parent, tmp_path / f'fixed{cut}')
+        assert fixed.message_count == count
+        assert [m for _, m, _ in bag.BagReader(tmp_path / f'fixed{cut}').messages()] == msgs
         with open(dst, 'rb') as f:  # the mcap library's non-seeking reader reads the same prefix
             seen = []
             with pytest.raises(EndOfFile):
