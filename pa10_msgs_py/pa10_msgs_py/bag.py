@@ -429,7 +429,8 @@ def metadata_dict(path: Path, files: Sequence[FileInfo], topics: Sequence[TopicI
                    'starting_time': {'nanoseconds_since_epoch': f.starting_time_ns},
                    'duration': {'nanoseconds': f.duration_ns},
                    'message_count': f.message_count} for f in files],
-        'custom_data': dict(custom_data) if custom_data else None,
+        # An empty map, not null: rosbag2 decodes custom_data as a string map.
+        'custom_data': dict(custom_data) if custom_data else {},
         'ros_distro': ros_distro,
     }}
 
