@@ -48,6 +48,7 @@ the base by the commanded flange orientation). Units: m, rad, s. No rclpy here.
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import enum
 import math
@@ -90,6 +91,9 @@ class CommandKind(enum.Enum):
     POSE = 'pose'
     ARM_ANGLE_RATE = 'arm_angle_rate'
 
+
+#: Cycles of commanded state kept to compare delayed measurements with (0.2 s at 500 Hz).
+HISTORY_LENGTH = 100
 
 #: A commanded joint speed below this counts as standing still [rad/s].
 MOVING_THRESHOLD = 1e-6
@@ -185,6 +189,10 @@ class ServoParams:
         pose_gain: Proportional gain of pose tracking [1/s] (speed clipped to the max speeds).
         resync_tolerance: Largest |q_measured − q_commanded| [rad] before the commanded state is
             reset to the measurement.
+        tracking_gain: Joint-space feedback [1/s] on the arm's tracking error, the commanded state at
+            the measurement's stamp minus the measurement (so the measurement delay does not bias it),
+            added to the output velocity in ``normal`` mode: the arm follows the commanded state
+            whatever the timing of the command stream (0 switches it off).
         arm_angle_rate_timeout: Age [s] after which a commanded arm-angle rate counts as zero.
     """
 
@@ -221,6 +229,7 @@ class ServoParams:
     pose_angular_tolerance: float = 2e-3
     pose_gain: float = 5.0
     resync_tolerance: float = 0.05
+    tracking_gain: float = 10.0
     arm_angle_rate_timeout: float = 0.1
 
     def validate(self) -> None:
@@ -404,6 +413,8 @@ class Servo:
         self._psi_rate = [0.0, 0.0]  # smoothed ψ̇ [rad/s] and its derivative [rad/s²]
         self.apply_params()
         self.q: np.ndarray | None = None
+        self._history = []
+        self._track: np.ndarray | None = None
         self.qd = np.zeros(N_JOINTS)
         self.qdd = np.zeros(N_JOINTS)
         self.paused = False
@@ -457,7 +468,21 @@ class Servo:
         self.qd = np.zeros(N_JOINTS) if qd is None else np.clip(np.asarray(qd, dtype=float), -self._v_max,
                                                                  self._v_max)
         self.qdd = np.zeros(N_JOINTS)
+        self._history: list[tuple[float, np.ndarray]] = []
         self._reset_reference()
+
+    def _commanded_at(self, t: float) -> np.ndarray:
+        """The commanded joint state at time ``t`` [s], interpolated in the recent history."""
+        hist = self._history
+        assert self.q is not None
+        if not hist or t >= hist[-1][0]:
+            return self.q
+        if t <= hist[0][0]:
+            return hist[0][1]
+        i = bisect.bisect_left(hist, t, key=lambda e: e[0])
+        (t0, q0), (t1, q1) = hist[i - 1], hist[i]
+        a = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
+        return q0 + a * (q1 - q0)
 
     @property
     def initialised(self) -> bool:
@@ -471,7 +496,7 @@ class Servo:
 
     # ------------------------------------------------------------------ the cycle
     def step(self, command: ServoCommand, now: float, dt: float | None = None,
-             measured: np.ndarray | None = None) -> ServoOutput:
+             measured: np.ndarray | None = None, measured_stamp: float | None = None) -> ServoOutput:
         """Run one servo cycle.
 
         Args:
@@ -480,16 +505,22 @@ class Servo:
             dt: Duration of this cycle [s]; default the nominal ``dt``.
             measured: ``(7,)`` measured joint angles [rad], or ``None`` (then the commanded state
                 runs alone; the first cycle needs :meth:`reset` or a measurement).
+            measured_stamp: Time of ``measured`` [s] (same clock as ``now``); default ``now``. The
+                tracking error compares it with the commanded state of that time.
 
         Returns:
             A :class:`ServoOutput`. Before any state is known: code ``NO_JOINT_STATE``, zeros.
         """
         p = self.params
         h = self.dt if dt is None else float(dt)
+        self._track = None
         if measured is not None:
             qm = np.asarray(measured, dtype=float)
-            if self.q is None or (p.mode == 'normal' and np.max(np.abs(qm - self.q)) > p.resync_tolerance):
+            if self.q is not None and p.mode == 'normal':
+                self._track = self._commanded_at(now if measured_stamp is None else measured_stamp) - qm
+            if self.q is None or (self._track is not None and np.max(np.abs(self._track)) > p.resync_tolerance):
                 self.reset(qm)
+                self._track = None
             elif p.mode == 'thesis':
                 self.q = qm.copy()
         if self.q is None:
@@ -514,7 +545,7 @@ class Servo:
             kind, code, message, psi_rate = CommandKind.JOINT_JOG, ServoCode.PAUSED, 'paused', 0.0
         if p.mode == 'thesis':
             return self._step_thesis(command, kind, code, message, h)
-        return self._step_normal(command, kind, code, message, psi_rate, h)
+        return self._step_normal(command, kind, code, message, psi_rate, h, now)
 
     def _step_thesis(self, command: ServoCommand, kind: CommandKind, code: ServoCode, message: str,
                      h: float) -> ServoOutput:
@@ -548,7 +579,7 @@ class Servo:
         return v
 
     def _step_normal(self, command: ServoCommand, kind: CommandKind, code: ServoCode, message: str,
-                     psi_rate: float, h: float) -> ServoOutput:
+                     psi_rate: float, h: float, now: float) -> ServoOutput:
         p = self.params
         q = self.q
         assert q is not None
@@ -663,6 +694,12 @@ class Servo:
                 code, message = ServoCode.JOINT_LIMIT, 'joint at its stop point'
         v_mean = (q_next - q) / h
         self.q, self.qd, self.qdd = q_next, qd_next, qdd_next
+        self._history.append((now + h, q_next))
+        if len(self._history) > HISTORY_LENGTH:
+            del self._history[0]
+        v_out = v_mean
+        if self._track is not None and p.tracking_gain > 0.0:
+            v_out = np.clip(v_mean + p.tracking_gain * self._track, -self._v_max, self._v_max)
         # Advance the references with the scaled feed-forward.
         if cartesian and self._p_ref is not None and self._R_ref is not None:
             if np.any(v_cmd[:3] != 0.0):
@@ -688,7 +725,7 @@ class Servo:
         moving = bool(max(float(np.max(np.abs(qd_next))), float(np.max(np.abs(target)))) > MOVING_THRESHOLD)
         if code is ServoCode.OK and not message:
             message = 'ok' if kind is not CommandKind.NONE else 'holding'
-        out_s = ServoOutput(q_next.copy(), v_mean, qdd_next.copy(), code, message, kind.value, kappa, k.psi,
+        out_s = ServoOutput(q_next.copy(), v_out, qdd_next.copy(), code, message, kind.value, kappa, k.psi,
                             psi_target, scale, float(np.linalg.norm(e_p)), float(np.linalg.norm(e_o)), moving)
         self.last = out_s
         return out_s

@@ -57,6 +57,11 @@ from pa10_msgs_py.srv import SetMode
 
 _D = ServoParams()
 
+#: Longest cycle the core integrates over [s] (the driver's default command timeout).
+MAX_CYCLE = 0.1
+#: The loop logs its period and compute statistics this often [s].
+STATS_INTERVAL = 10.0
+
 SCHEMA: tuple[Param, ...] = (
     Param('model_preset', 'pa10_7c', 'robot model preset (pa10_model.yaml)', read_only=True,
           choices=available_presets()),
@@ -139,6 +144,7 @@ class ServoNode(Node):
         self._command = ServoCommand()
         self._measured: np.ndarray | None = None
         self._measured_time = -math.inf
+        self._measured_stamp = -math.inf
         self._pause_request: bool | None = None
         self._invalid = 0
         self._invalid_time = -math.inf
@@ -245,9 +251,12 @@ class ServoNode(Node):
         except MessageError as exc:
             self.get_logger().warning(f'joint_states ignored: {exc}', throttle_duration_sec=5.0)
             return
+        now = self._now()
+        ns = time_to_ns(msg.header.stamp)
         with self._lock:
             self._measured = q
-            self._measured_time = self._now()
+            self._measured_time = now
+            self._measured_stamp = now if ns == 0 else ns * 1e-9
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
         with self._lock:
@@ -263,6 +272,7 @@ class ServoNode(Node):
         last_t = next_t
         last_status = -math.inf
         last_code = None
+        last_stats = next_t
         publish_tail = 0
         while not self._stop.is_set():
             next_t += period
@@ -272,7 +282,9 @@ class ServoNode(Node):
             elif delay < -5 * period:
                 next_t = time.monotonic()  # far behind: do not try to catch up with a burst
             t0 = time.monotonic()
-            dt = min(max(t0 - last_t, 0.25 * period), 4.0 * period)
+            # The measured cycle (the driver applies each command until the next one arrives),
+            # bounded: beyond the driver's own command timeout the arm has stopped anyway.
+            dt = min(max(t0 - last_t, 0.25 * period), MAX_CYCLE)
             self.periods.append(t0 - last_t)
             last_t = t0
             try:
@@ -280,9 +292,20 @@ class ServoNode(Node):
             except Exception as exc:  # noqa: BLE001 - the loop must survive anything a cycle raises
                 self.get_logger().error(f'servo cycle failed: {exc!r}', throttle_duration_sec=1.0)
             self.computes.append(time.monotonic() - t0)
-            if len(self.periods) > 100000:
-                del self.periods[:50000]
-                del self.computes[:50000]
+            if t0 - last_stats >= STATS_INTERVAL:
+                last_stats = t0
+                self._log_stats()
+
+    def _log_stats(self) -> None:
+        per = np.array(self.periods[1:]) * 1e3
+        comp = np.array(self.computes) * 1e6
+        if per.size:
+            self.get_logger().info(
+                f'loop: period median {np.median(per):.3f} ms, p99 {np.percentile(per, 99):.3f} ms, max '
+                f'{per.max():.3f} ms; cycle compute median {np.median(comp):.0f} us, p99 '
+                f'{np.percentile(comp, 99):.0f} us ({per.size} cycles)')
+        self.periods.clear()
+        self.computes.clear()
 
     def _cycle(self, dt: float, publish_tail: int, last_status: float, last_code) -> tuple:
         now = self._now()
@@ -292,6 +315,7 @@ class ServoNode(Node):
                                     cmd.arm_angle_rate, cmd.arm_angle_rate_stamp)
             measured = self._measured
             measured_age = now - self._measured_time
+            measured_stamp = self._measured_stamp
             pause = self._pause_request
             self._pause_request = None
             invalid, invalid_time, invalid_message = self._invalid, self._invalid_time, self._invalid_message
@@ -308,7 +332,7 @@ class ServoNode(Node):
             code = ServoCode.NO_JOINT_STATE
             self._publish_status(now, code, 'no joint_states', '', invalid, None)
             return code, 0, now, code
-        out = self.servo.step(cmd_copy, now, dt, measured)
+        out = self.servo.step(cmd_copy, now, dt, measured, measured_stamp)
         active = out.active_input != '' and out.code not in (ServoCode.COMMAND_TIMEOUT, ServoCode.PAUSED)
         if active and cfg['switch_driver_mode'] and not self._mode_requested and self._mode_client.service_is_ready():
             self._mode_requested = True

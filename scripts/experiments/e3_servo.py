@@ -1,0 +1,300 @@
+#!/usr/bin/env python3
+"""Experiment E3 (thesis_experiments.md): velocity-level control along four paths at four arm angles.
+
+Each of E3a-E3d (lines along Y, Z, Y+Z, and the r = 0.15 m circle), at ψ ∈ {0, π/6, π/3, π/2}, starts
+from the IK solution at the path's first point (GC = (+1, +1, +1), flange "forward") and is driven by
+a stream of base-frame twists (the path's velocity, zero angular velocity) for 10 s, then a zero
+twist while the arm settles (``--settle`` s). Twice: the servo in ``thesis`` mode (the thesis's
+open-loop ``Jᵀ(JJᵀ)⁻¹ v``) and in ``normal`` mode (anti-drift feedback, arm angle held in the null
+space, damping, smoothing, limits).
+
+Transports:
+
+* ``ros`` (default): the real executables through DDS, one fresh pair per run, each in its own
+  ROS domain (:class:`pa10_msgs_py.testing.RosHarness`): ``pa10_driver driver`` (sim backend,
+  started at the run's first configuration) and ``pa10_kinematics servo`` (``mode`` parameter); this
+  script publishes ``servo/twist`` at 500 Hz and records ``joint_states``.
+* ``physics``: ROS-free closed loop, the servo core and :class:`pa10_driver.sim.ArmPhysics` (speed
+  mode, the controller's velocity loop) stepped together at the servo rate; deterministic.
+
+Figures per run, from the measured joint states (the simulated arm): max and RMS path error [mm]
+(distance of the flange from the path: the line, or the circle), final position error [mm] (from
+the path's end point after settling), orientation drift [deg] (largest angle from the start
+orientation), arm-angle drift [deg] (largest |ψ − ψ0|), peak joint speed as a fraction of its limit.
+
+Writes ``out/experiments/e3/e3_servo.json`` and ``.csv``, ``docs/figures/e3_path_error.png`` and
+``docs/figures/e3_arm_angle.png``; prints a summary table.
+
+Usage: ``scripts/with_env.sh python scripts/experiments/e3_servo.py [--transport ros|physics]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import sys
+import threading
+import time
+
+import numpy as np
+
+from pa10_kinematics import arm_angle, fk, load_model
+from pa10_kinematics.ik import ik
+from pa10_kinematics.paths import EXPERIMENT_ARM_ANGLES, FORWARD_ROTATION, WORKSPACE_CENTRE
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+OUT = os.path.join(ROOT, 'out', 'experiments', 'e3')
+FIG = os.path.join(ROOT, 'docs', 'figures')
+C = np.array(WORKSPACE_CENTRE)
+DURATION = 10.0  # [s]
+RATE = 500.0  # servo and twist rate [Hz]
+CIRCLE_R = 0.15  # [m]
+OMEGA = 0.2 * math.pi  # circle angular speed [rad/s]
+LINES = {
+    'E3a': np.array([0.0, 0.1, 0.0]),
+    'E3b': np.array([0.0, 0.0, 0.1]),
+    'E3c': np.array([0.0, 0.1, 0.1]),
+}
+TRAJECTORIES = ('E3a', 'E3b', 'E3c', 'E3d')
+
+
+def path_start(traj: str) -> np.ndarray:
+    """First point of a path [m]."""
+    return C + np.array([0.0, CIRCLE_R, 0.0]) if traj == 'E3d' else C - LINES[traj]
+
+
+def path_end(traj: str) -> np.ndarray:
+    """Last point of a path [m]."""
+    return path_start(traj) if traj == 'E3d' else C + LINES[traj]
+
+
+def twist_at(traj: str, t: float) -> np.ndarray:
+    """Commanded base-frame twist ``(6,)`` at time ``t`` [s] (zero outside [0, DURATION))."""
+    v = np.zeros(6)
+    if t < 0.0 or t >= DURATION:
+        return v
+    if traj == 'E3d':
+        th = OMEGA * t  # counter-clockwise seen from +x: y = r cos θ, z = r sin θ
+        v[1], v[2] = -CIRCLE_R * OMEGA * math.sin(th), CIRCLE_R * OMEGA * math.cos(th)
+    else:
+        v[:3] = 2.0 * LINES[traj] / DURATION
+    return v
+
+
+def path_error(traj: str, p: np.ndarray) -> np.ndarray:
+    """Distance [m] of the points ``p`` ``(N, 3)`` from the path's geometry."""
+    if traj == 'E3d':
+        radial = np.hypot(p[:, 1] - C[1], p[:, 2] - C[2]) - CIRCLE_R
+        return np.hypot(radial, p[:, 0] - C[0])
+    a = path_start(traj)
+    u = LINES[traj] / np.linalg.norm(LINES[traj])
+    r = p - a
+    return np.linalg.norm(r - np.outer(r @ u, u), axis=1)
+
+
+def start_configuration(traj: str, psi: float, model) -> np.ndarray:
+    """IK at the path's first point (GC = +1, +1, +1)."""
+    T = np.eye(4)
+    T[:3, :3] = FORWARD_ROTATION
+    T[:3, 3] = path_start(traj)
+    return ik(T, psi, model=model)
+
+
+# --- transports ------------------------------------------------------------------------------------
+
+def run_physics(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ROS-free closed loop; returns ``(t, q, qd)`` of the measured arm."""
+    from pa10_driver.backend import AxisCommand, AxisMode
+    from pa10_driver.sim import ArmPhysics
+
+    from pa10_kinematics.servo import CommandKind, Servo, ServoCommand, ServoParams
+
+    dt = 1.0 / RATE
+    q0 = start_configuration(traj, psi, model)
+    arm = ArmPhysics(model, q0)
+    servo = Servo(ServoParams(mode=mode), model, dt)
+    cmd = AxisCommand.hold(brakes=False)
+    cmd.mode = np.full(7, int(AxisMode.SPEED))
+    n = int(round((DURATION + settle) * RATE))
+    ts, qs, qds = [], [], []
+    state = arm.state
+    for i in range(n):
+        t = i * dt
+        c = ServoCommand(kind=CommandKind.TWIST, stamp=t, twist=twist_at(traj, t))
+        out = servo.step(c, t, dt, measured=state.position)
+        cmd.value = out.velocity
+        state = arm.step(cmd, dt)
+        ts.append(t + dt)
+        qs.append(state.position.copy())
+        qds.append(state.velocity.copy())
+    return np.array(ts), np.array(qs), np.array(qds)
+
+
+def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Through DDS with the real driver (sim) and servo executables; returns ``(t, q, qd)``."""
+    from geometry_msgs.msg import TwistStamped
+    from sensor_msgs.msg import JointState
+
+    from pa10_msgs_py import names
+    from pa10_msgs_py.conversions import joint_state_arrays, time_to_sec
+    from pa10_msgs_py.msg import ServoStatus
+    from pa10_msgs_py.srv import SetMode
+    from pa10_msgs_py.testing import RosHarness
+
+    q0 = start_configuration(traj, psi, model)
+    with RosHarness() as ros:
+        ros.run('pa10_driver', 'driver', parameters={'initial_positions': [float(x) for x in q0]})
+        ros.run('pa10_kinematics', 'servo', parameters={'mode': mode})
+        js = ros.collect(names.JOINT_STATES, JointState)
+        status = ros.collect(names.SERVO_STATUS, ServoStatus, keep=5)
+        js.wait_for_count(5, 60.0)
+        status.wait_for_count(1, 60.0)
+        res = ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.VELOCITY), 30.0)
+        if not res.success:
+            raise RuntimeError(f'driver refused VELOCITY mode: {res.message}')
+        pub = ros.publisher(names.SERVO_TWIST, TwistStamped, names.COMMAND_PUB_QOS)
+        ros.wait_for_subscribers(pub, 1, 30.0)
+        js.clear()
+        clock = ros.node.get_clock()
+        t_start = clock.now().nanoseconds * 1e-9
+        period = 1.0 / RATE
+        stop = threading.Event()
+
+        def publish() -> None:
+            nxt = time.monotonic()
+            while not stop.is_set():
+                now = clock.now()
+                t = now.nanoseconds * 1e-9 - t_start
+                if t > DURATION + settle:
+                    break
+                m = TwistStamped()
+                m.header.stamp = now.to_msg()
+                m.header.frame_id = names.BASE_FRAME
+                v = twist_at(traj, t)
+                m.twist.linear.x, m.twist.linear.y, m.twist.linear.z = (float(x) for x in v[:3])
+                pub.publish(m)
+                nxt += period
+                d = nxt - time.monotonic()
+                if d > 0:
+                    stop.wait(d)
+
+        th = threading.Thread(target=publish, daemon=True)
+        th.start()
+        th.join(DURATION + settle + 30.0)
+        stop.set()
+        msgs = js.snapshot()
+        if os.environ.get('E3_DEBUG'):
+            for proc in ros.processes:
+                print(proc.report()[-1500:])
+    t, q, qd = [], [], []
+    for m in msgs:
+        pos, vel, _ = joint_state_arrays(m, model.joint_names)
+        t.append(time_to_sec(m.header.stamp) - t_start)
+        q.append(pos)
+        qd.append(vel)
+    return np.array(t), np.array(q), np.array(qd)
+
+
+# --- figures -----------------------------------------------------------------------------------------
+
+def figures(traj: str, psi: float, t: np.ndarray, q: np.ndarray, qd: np.ndarray, model) -> dict:
+    """The E3 figures of one run (module docstring) plus the time series for the plots."""
+    F = fk(q, model)
+    p = F[:, :3, 3]
+    moving = (t >= 0.0) & (t <= DURATION)
+    err = path_error(traj, p)
+    R0 = FORWARD_ROTATION
+    cosang = np.clip((np.einsum('nij,ij->n', F[:, :3, :3], R0) - 1.0) / 2.0, -1.0, 1.0)
+    ori = np.degrees(np.arccos(cosang))
+    psis = np.array([arm_angle(x, model) for x in q[::5]])
+    dpsi = np.degrees(np.abs(np.remainder(psis - psi + math.pi, 2 * math.pi) - math.pi))
+    speed = np.max(np.abs(qd) / np.asarray(model.velocity_limits), axis=1)
+    return {
+        'path_error_max_mm': float(1e3 * err[moving].max()),
+        'path_error_rms_mm': float(1e3 * math.sqrt(np.mean(err[moving] ** 2))),
+        'path_error_max_incl_settle_mm': float(1e3 * err.max()),
+        'final_position_error_mm': float(1e3 * np.linalg.norm(p[-1] - path_end(traj))),
+        'orientation_drift_deg': float(ori.max()),
+        'arm_angle_drift_deg': float(dpsi.max()),
+        'peak_joint_speed_fraction': float(speed.max()),
+        'samples': int(len(t)),
+        '_t': t, '_err': err, '_psi_t': t[::5], '_dpsi': dpsi,
+    }
+
+
+def plot(results: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    os.makedirs(FIG, exist_ok=True)
+    for key, ylabel, name, scale in (('_err', 'path error [mm]', 'e3_path_error.png', 1e3),
+                                     ('_dpsi', '|ψ − ψ0| [deg]', 'e3_arm_angle.png', 1.0)):
+        fig, axes = plt.subplots(2, 4, figsize=(12, 5.2), sharex=True)
+        for r in results:
+            row = 0 if r['mode'] == 'thesis' else 1
+            col = TRAJECTORIES.index(r['trajectory'])
+            tt = r['_t'] if key == '_err' else r['_psi_t']
+            axes[row, col].plot(tt, scale * r[key], lw=0.8, label=f'ψ = {math.degrees(r["psi"]):.0f}°')
+        for col, tr in enumerate(TRAJECTORIES):
+            axes[0, col].set_title(f'{tr} thesis')
+            axes[1, col].set_title(f'{tr} normal')
+            axes[1, col].set_xlabel('t [s]')
+        for row in range(2):
+            axes[row, 0].set_ylabel(ylabel)
+            for col in range(4):
+                axes[row, col].set_yscale('log')
+                axes[row, col].grid(True, lw=0.3)
+        axes[0, 0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(os.path.join(FIG, name), dpi=70)
+        plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--transport', choices=('ros', 'physics'), default='ros')
+    ap.add_argument('--settle', type=float, default=2.0, help='zero-twist time after the path [s]')
+    ap.add_argument('--only', default='', help='comma-separated trajectories (E3a,...) for a quick run')
+    args = ap.parse_args(argv)
+    model = load_model()
+    run = run_ros if args.transport == 'ros' else run_physics
+    trajs = tuple(x for x in args.only.split(',') if x) or TRAJECTORIES
+    results = []
+    for traj in trajs:
+        for psi in EXPERIMENT_ARM_ANGLES:
+            for mode in ('thesis', 'normal'):
+                t0 = time.monotonic()
+                t, q, qd = run(traj, psi, mode, args.settle, model)
+                r = figures(traj, psi, t, q, qd, model)
+                r.update(trajectory=traj, psi=psi, mode=mode, transport=args.transport)
+                results.append(r)
+                print(f'{traj} ψ={math.degrees(psi):4.0f}° {mode:6s} path max {r["path_error_max_mm"]:9.3f} mm '
+                      f'rms {r["path_error_rms_mm"]:8.3f} final {r["final_position_error_mm"]:8.3f} mm '
+                      f'ori {r["orientation_drift_deg"]:7.3f}° ψ {r["arm_angle_drift_deg"]:7.3f}° '
+                      f'speed {r["peak_joint_speed_fraction"]:5.2f} ({time.monotonic() - t0:.1f} s)', flush=True)
+    os.makedirs(OUT, exist_ok=True)
+    clean = [{k: v for k, v in r.items() if not k.startswith('_')} for r in results]
+    with open(os.path.join(OUT, 'e3_servo.json'), 'w', encoding='utf-8') as f:
+        json.dump({'transport': args.transport, 'duration_s': DURATION, 'rate_hz': RATE, 'runs': clean}, f, indent=1)
+    with open(os.path.join(OUT, 'e3_servo.csv'), 'w', newline='', encoding='utf-8') as f:
+        w = csv.DictWriter(f, fieldnames=list(clean[0]))
+        w.writeheader()
+        w.writerows(clean)
+    plot(results)
+    print('\n| path | ψ [deg] | mode | path err max [mm] | RMS [mm] | final [mm] | orient. drift [deg] | '
+          'ψ drift [deg] | peak speed / limit |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for r in clean:
+        print(f'| {r["trajectory"]} | {math.degrees(r["psi"]):.0f} | {r["mode"]} | {r["path_error_max_mm"]:.3f} | '
+              f'{r["path_error_rms_mm"]:.3f} | {r["final_position_error_mm"]:.3f} | {r["orientation_drift_deg"]:.4f} | '
+              f'{r["arm_angle_drift_deg"]:.3f} | {r["peak_joint_speed_fraction"]:.2f} |')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
