@@ -86,7 +86,7 @@ def run_move(model, q0, traj):
         assert res.success and res.mode == SetMode.Request.EFFORT, res.message
         pub = ros.publisher(names.COMPUTED_TORQUE_REFERENCE, JointTrajectory, names.TRAJECTORY_QOS)
         ros.wait_for_subscribers(pub, 1, 20.0)
-        start_ns = ros.node.get_clock().now().nanoseconds + 300_000_000  # start 0.3 s from now
+        start_ns = ros.node.get_clock().now().nanoseconds + 1_000_000_000  # 1 s: transfer and parse in time
         pub.publish(trajectory_msg(traj, start_ns))
         start = start_ns * 1e-9
         end = start + traj.duration + SETTLE + 0.2

@@ -11,14 +11,18 @@ q = [0, π/4, 0, π/2, 0, π/4, 0] (``bent``). The script computes and reports:
 3. Energy drift of a torque-free 5 s passive swing from each start (pinocchio ABA, RK4 at 1 kHz
    and 2 kHz).
 4. Tracking with the computed-torque law on a simulated arm, with the controller's model exact and
-   with its masses and inertias 10 % and 20 % too large: offline (RK4 plant, torque held over each
-   2 ms cycle, no joint limits), and through ROS (the ``pa10_driver`` sim backend and the
-   ``computed_torque`` node as processes) when the driver is installed. The ``bent`` profile leaves
-   the S2 (±91°) and E1 (±137°) position limits, so through ROS (the driver enforces the limits)
-   only ``home`` is tracked.
+   with its masses and inertias 10 % and 20 % too large, three ways: offline (the ROS-free
+   controller against an RK4 plant, torque held over each 2 ms cycle, no joint limits); the
+   ``computed_torque`` node (a process, over DDS) against the lock-step simulated arm
+   (:mod:`pa10_dynamics.nodes.lockstep_arm`, deterministic whatever the machine load); and the node
+   with the ``pa10_driver`` sim backend in real time (figures depend on the load of the machine).
+   The ``bent`` profile leaves the S2 (±91°) and E1 (±137°) position limits, and the node refuses
+   references outside them (as the driver would stop at them), so through the node only ``home``
+   is tracked.
 
 Outputs: ``out/experiments/e4/e4_dynamics.json`` and ``e4_torques.csv``; plots
-``docs/figures/e4_torques.png``, ``e4_energy.png``, ``e4_tracking.png`` (and ``e4_tracking_ros.png``).
+``docs/figures/e4_torques.png``, ``e4_energy.png``, ``e4_tracking.png`` (offline),
+``e4_tracking_node.png`` (lock-step) and ``e4_tracking_driver.png`` (real time).
 
 Usage: ``scripts/with_env.sh python scripts/experiments/e4_dynamics.py [--no-ros] [--rate 500]``
 """
@@ -51,6 +55,9 @@ LABELS = ['S1', 'S2', 'S3', 'E1', 'E2', 'W1', 'W2']
 MASS_FACTORS = (1.0, 1.1, 1.2)
 #: Controller gains of the tracking runs (the node's defaults): ω = 30 rad/s, ζ = 1.
 OMEGA, ZETA = 30.0, 1.0
+#: Feedback bandwidth of the real-time runs on the driver: tolerates ~60 ms of loop delay (ω = 30: ~20 ms),
+#: which a loaded shared machine adds.
+OMEGA_REALTIME = 10.0
 
 
 def torques_and_checks(rate: float) -> dict:
@@ -126,11 +133,83 @@ def tracking_offline(rate: float) -> dict:
     return out
 
 
-def tracking_ros(rate: float, seconds_settle: float = 0.5) -> dict:
-    """Track the ``home`` E4 profile through ROS: driver (sim) + computed_torque node as processes."""
+def _reference_msg(tr, start_ns: int):
     from builtin_interfaces.msg import Duration
-    from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    from pa10_msgs_py.conversions import ns_to_time
+
+    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
+    msg.header.stamp = ns_to_time(start_ns)
+    for t, q, v, a in zip(tr.t, tr.q, tr.qd, tr.qdd):
+        sec, ns = divmod(int(round(t * 1e9)), 1_000_000_000)
+        msg.points.append(JointTrajectoryPoint(positions=q.tolist(), velocities=v.tolist(), accelerations=a.tolist(),
+                                               time_from_start=Duration(sec=sec, nanosec=ns)))
+    return msg
+
+
+def _errors(tr, t, q, settle):
+    from pa10_dynamics.control import Reference
+
+    keep = (t >= 0.0) & (t <= tr.duration + settle)
+    t, q = t[keep], q[keep]
+    ref = Reference(tr.t, tr.q, tr.qd, tr.qdd)
+    err = np.array([ref.sample(tt)[0] for tt in t]) - q
+    return t, err
+
+
+def tracking_lockstep(rate: float, settle: float = 0.5) -> dict:
+    """The computed_torque node (a process) against the lock-step simulated arm: deterministic."""
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from trajectory_msgs.msg import JointTrajectory
+
+    from pa10_dynamics.nodes.lockstep_arm import LockstepArm
+    from pa10_kinematics import load_model
+    from pa10_msgs_py import names
+    from pa10_msgs_py.testing import RosHarness
+
+    model = load_model()
+    out = {}
+    for name, q0 in E4_START_CONFIGURATIONS.items():
+        tr = e4_profile(q0, rate)
+        if not (np.all(tr.q >= model.q_min) and np.all(tr.q <= model.q_max)):
+            continue  # the node refuses references outside the position limits (bent: S2, E1)
+        for f in MASS_FACTORS:
+            with RosHarness() as ros:
+                status = ros.collect(names.COMPUTED_TORQUE_STATUS, DiagnosticStatus, keep=3)
+                ros.run('pa10_dynamics', 'computed_torque', parameters={
+                    'mass_factor': f, 'natural_frequency': [OMEGA] * 7, 'damping_ratio': [ZETA] * 7,
+                    'state_timeout': 10.0, 'request_driver_hold': False})
+                arm = ros.add_node(LockstepArm(model, np.array(q0), **ros.node_kwargs()))
+                ros.wait_for_subscribers(arm.pub, 1, 30.0)
+                arm.start()
+                try:
+                    status.wait_for(lambda m: bool(m) and {kv.key: kv.value for kv in m[-1].values}['status']
+                                    == 'HOLDING', 30.0, 'the node holding')
+                    pub = ros.publisher(names.COMPUTED_TORQUE_REFERENCE, JointTrajectory, names.TRAJECTORY_QOS)
+                    ros.wait_for_subscribers(pub, 1, 20.0)
+                    start_ns = arm.now_ns() + 100_000_000
+                    pub.publish(_reference_msg(tr, start_ns))
+                    end_ns = start_ns + int((tr.duration + settle) * 1e9)
+                    ros.wait_until(lambda: arm.now_ns() > end_ns, 300.0, 'the end of the run')
+                finally:
+                    arm.stop()
+            t = np.array([s for s, _ in arm.log]) * 1e-9 - start_ns * 1e-9
+            q = np.array([x for _, x in arm.log])
+            t, err = _errors(tr, t, q, settle)
+            out[f'{name}/mass x{f:g}'] = {
+                'config': name, 'mass_factor': f, 'samples': int(t.size),
+                'max_error_rad': np.abs(err).max(axis=0).tolist(),
+                'rms_error_rad': np.sqrt(np.mean(err**2, axis=0)).tolist(), 't': t, 'error': err,
+                'max_abs_tau_Nm': arm.max_effort.tolist(),
+            }
+    return out
+
+
+def tracking_driver(rate: float, settle: float = 0.5) -> dict:
+    """Track the ``home`` E4 profile in real time: driver (sim) + computed_torque node as processes."""
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory
 
     from pa10_msgs_py import names
     from pa10_msgs_py.conversions import joint_state_arrays, time_to_sec
@@ -145,9 +224,11 @@ def tracking_ros(rate: float, seconds_settle: float = 0.5) -> dict:
     for f in MASS_FACTORS:
         with RosHarness() as ros:
             js = ros.collect(names.JOINT_STATES, JointState)
-            ros.run('pa10_driver', 'driver', parameters={'initial_positions': q0.tolist()})
-            ros.run('pa10_dynamics', 'computed_torque',
-                    parameters={'mass_factor': f, 'natural_frequency': [OMEGA] * 7, 'damping_ratio': [ZETA] * 7})
+            cmds = ros.collect(names.COMMAND_EFFORT, JointState, qos=names.COMMAND_QOS)
+            ros.run('pa10_driver', 'driver', parameters={'initial_positions': q0.tolist(), 'command_timeout': 2.0})
+            ros.run('pa10_dynamics', 'computed_torque', parameters={
+                'mass_factor': f, 'natural_frequency': [OMEGA_REALTIME] * 7, 'damping_ratio': [ZETA] * 7,
+                'state_timeout': 2.0})
             js.wait_for_count(20, 30.0)
             ros.wait_for_publishers(names.COMMAND_EFFORT, 1, 30.0)
             res = ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.EFFORT), 20.0)
@@ -155,30 +236,27 @@ def tracking_ros(rate: float, seconds_settle: float = 0.5) -> dict:
                 raise RuntimeError(f'driver refused EFFORT: {res.message}')
             pub = ros.publisher(names.COMPUTED_TORQUE_REFERENCE, JointTrajectory, names.TRAJECTORY_QOS)
             ros.wait_for_subscribers(pub, 1, 20.0)
-            msg = JointTrajectory(joint_names=list(names.JOINT_NAMES))
-            for t, q, v, a in zip(tr.t, tr.q, tr.qd, tr.qdd):
-                sec, ns = divmod(int(round(t * 1e9)), 1_000_000_000)
-                msg.points.append(JointTrajectoryPoint(positions=q.tolist(), velocities=v.tolist(),
-                                                       accelerations=a.tolist(),
-                                                       time_from_start=Duration(sec=sec, nanosec=ns)))
-            start_ns = time.time_ns() + 300_000_000  # start 0.3 s from now, on the shared wall clock
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(start_ns, 1_000_000_000)
-            pub.publish(msg)
-            end = start_ns * 1e-9 + tr.duration + seconds_settle
-            js.wait_for(lambda m: bool(m) and time_to_sec(m[-1].header.stamp) > end, 30.0, 'the end of the run')
+            start_ns = time.time_ns() + 1_000_000_000  # 1 s from now (transfer and parse in time), wall clock
+            pub.publish(_reference_msg(tr, start_ns))
+            end = start_ns * 1e-9 + tr.duration + settle
+            js.wait_for(lambda m: bool(m) and time_to_sec(m[-1].header.stamp) > end, 60.0, 'the end of the run')
             msgs = js.snapshot()
+            cm = cmds.snapshot()
+            offset = time.time() - time.monotonic()
+            latency = np.array(cmds.receive_times[:len(cm)]) + offset - np.array([time_to_sec(m.header.stamp)
+                                                                                   for m in cm])
         t = np.array([time_to_sec(m.header.stamp) for m in msgs]) - start_ns * 1e-9
         q = np.array([joint_state_arrays(m)[0] for m in msgs])
-        keep = (t >= 0.0) & (t <= tr.duration + seconds_settle)
-        t, q = t[keep], q[keep]
-        from pa10_dynamics.control import Reference
-
-        ref = Reference(tr.t, tr.q, tr.qd, tr.qdd)
-        err = np.array([ref.sample(tt)[0] for tt in t]) - q
+        gaps = np.diff(t[(t >= 0) & (t <= tr.duration + settle)])
+        t, err = _errors(tr, t, q, settle)
         out[f'{name}/mass x{f:g}'] = {
             'config': name, 'mass_factor': f, 'samples': int(t.size),
             'max_error_rad': np.abs(err).max(axis=0).tolist(),
             'rms_error_rad': np.sqrt(np.mean(err**2, axis=0)).tolist(), 't': t, 'error': err,
+            'state_rate_hz': float(t.size / (tr.duration + settle)),
+            'largest_state_gap_ms': float(gaps.max() * 1e3) if gaps.size else float('nan'),
+            'latency_median_ms': float(np.median(latency) * 1e3),
+            'latency_p99_ms': float(np.percentile(latency, 99) * 1e3),
         }
     return out
 
@@ -278,22 +356,32 @@ def main(argv: list[str] | None = None) -> int:
     tq = torques_and_checks(args.rate)
     en = energy_drift(args.swing)
     off = tracking_offline(args.rate)
-    ros: dict = {}
-    ros_note = 'skipped (--no-ros)'
+    lock: dict = {}
+    drv: dict = {}
+    lock_note = drv_note = 'skipped (--no-ros)'
     if not args.no_ros:
         try:
-            ros = tracking_ros(args.rate)
-            ros_note = 'driver sim backend + computed_torque node over DDS'
-        except Exception as exc:  # noqa: BLE001 - report, keep the offline results
-            ros_note = f'not run: {type(exc).__name__}: {exc}'
+            lock = tracking_lockstep(args.rate)
+            lock_note = f'computed_torque node (process) + lock-step simulated arm, ω = {OMEGA:g} rad/s'
+        except Exception as exc:  # noqa: BLE001 - report, keep the other results
+            lock_note = f'not run: {type(exc).__name__}: {exc}'
+        try:
+            drv = tracking_driver(args.rate)
+            drv_note = (f'pa10_driver sim + computed_torque node in real time, ω = {OMEGA_REALTIME:g} rad/s '
+                        '(figures depend on the machine load)')
+        except Exception as exc:  # noqa: BLE001
+            drv_note = f'not run: {type(exc).__name__}: {exc}'
 
     plot_torques(tq, os.path.join(FIG, 'e4_torques.png'))
     plot_energy(en, os.path.join(FIG, 'e4_energy.png'))
     plot_tracking(off, os.path.join(FIG, 'e4_tracking.png'),
                   f'E4: computed-torque tracking, offline plant (RK4), 500 Hz ZOH, ω = {OMEGA:g} rad/s, ζ = {ZETA:g}')
-    if ros:
-        plot_tracking(ros, os.path.join(FIG, 'e4_tracking_ros.png'),
-                      'E4 (home): computed_torque node + pa10_driver sim over DDS')
+    if lock:
+        plot_tracking(lock, os.path.join(FIG, 'e4_tracking_node.png'),
+                      f'E4: computed_torque node over DDS, lock-step simulated arm, ω = {OMEGA:g} rad/s')
+    if drv:
+        plot_tracking(drv, os.path.join(FIG, 'e4_tracking_driver.png'),
+                      f'E4 (home): computed_torque node + pa10_driver sim, real time, ω = {OMEGA_REALTIME:g} rad/s')
     with open(os.path.join(OUT, 'e4_torques.csv'), 'w', encoding='utf-8') as f:
         f.write('config,t,' + ','.join(f'tau_thesis_{n}' for n in LABELS) + ','
                 + ','.join(f'tau_pinocchio_{n}' for n in LABELS) + '\n')
@@ -302,7 +390,8 @@ def main(argv: list[str] | None = None) -> int:
                 f.write(f'{name},{t:.6f},' + ','.join(f'{x:.12g}' for x in a) + ',' + ','.join(f'{x:.12g}' for x in b)
                         + '\n')
     summary = {'torques_and_checks': _jsonable(tq), 'energy': _jsonable(en), 'tracking_offline': _jsonable(off),
-               'tracking_ros': _jsonable(ros), 'tracking_ros_note': ros_note,
+               'tracking_node_lockstep': _jsonable(lock), 'tracking_node_lockstep_note': lock_note,
+               'tracking_driver_realtime': _jsonable(drv), 'tracking_driver_realtime_note': drv_note,
                'gains': {'omega_rad_s': OMEGA, 'zeta': ZETA}, 'rate_hz': args.rate,
                'run_time_s': time.monotonic() - t0}
     with open(os.path.join(OUT, 'e4_dynamics.json'), 'w', encoding='utf-8') as f:
@@ -320,12 +409,16 @@ def main(argv: list[str] | None = None) -> int:
         for key, run in r['runs'].items():
             print(f'{name:6s} RK4 {key:7s} drift {run["drift_J"]:.3e} J of {run["energy_J"]:.2f} J '
                   f'(relative {run["relative_drift"]:.2e}), max speed {run["max_speed_rad_s"]:.1f} rad/s')
-    for title, res in (('offline plant', off), (f'ROS ({ros_note})', ros)):
+    for title, res in (('offline plant', off), (f'node, lock-step ({lock_note})', lock),
+                       (f'driver, real time ({drv_note})', drv)):
         print(f'\nTracking, {title}: max / RMS error per joint [mrad]')
         for k, r in res.items():
             mx = ' '.join(f'{v * 1e3:6.3f}' for v in r['max_error_rad'])
             rms = ' '.join(f'{v * 1e3:6.3f}' for v in r['rms_error_rad'])
-            print(f'{k:16s} max [{mx}]  rms [{rms}]')
+            extra = (f'  (state rate {r["state_rate_hz"]:.0f} Hz, largest gap {r["largest_state_gap_ms"]:.1f} ms, '
+                     f'latency median {r["latency_median_ms"]:.2f} ms, p99 {r["latency_p99_ms"]:.1f} ms)'
+                     if 'latency_median_ms' in r else '')
+            print(f'{k:16s} max [{mx}]  rms [{rms}]{extra}')
     print(f'\nwritten: {OUT}/e4_dynamics.json, e4_torques.csv; {FIG}/e4_*.png ({summary["run_time_s"]:.1f} s)')
     return 0
 

@@ -156,7 +156,6 @@ def reference_from_msg(msg: JointTrajectory, start: float, q_min: np.ndarray, q_
         raise MessageError('reference has no points')
     k = len(msg.points)
     t = np.array([duration_to_sec(p.time_from_start) for p in msg.points])
-    q = np.empty((k, n))
     has_v = [len(p.velocities) > 0 for p in msg.points]
     has_a = [len(p.accelerations) > 0 for p in msg.points]
     if any(has_v) and not all(has_v):
@@ -165,20 +164,42 @@ def reference_from_msg(msg: JointTrajectory, start: float, q_min: np.ndarray, q_
         raise MessageError('accelerations given for some points but not all')
     if all(has_a) and not all(has_v):
         raise MessageError('accelerations need velocities')
-    qd = np.empty((k, n)) if all(has_v) else None
-    qdd = np.empty((k, n)) if all(has_a) else None
-    for i, p in enumerate(msg.points):
-        q[i, idx] = finite_vector(p.positions, n, f'points[{i}].positions')
-        if qd is not None:
-            qd[i, idx] = finite_vector(p.velocities, n, f'points[{i}].velocities')
-        if qdd is not None:
-            qdd[i, idx] = finite_vector(p.accelerations, n, f'points[{i}].accelerations')
+    q_msg = _points_array(msg.points, 'positions', n)
+    qd_msg = _points_array(msg.points, 'velocities', n) if all(has_v) else None
+    qdd_msg = _points_array(msg.points, 'accelerations', n) if all(has_a) else None
+    # message column order -> joint order
+    q = np.empty((k, n))
+    q[:, idx] = q_msg
+    qd = qdd = None
+    if qd_msg is not None:
+        qd = np.empty((k, n))
+        qd[:, idx] = qd_msg
+    if qdd_msg is not None:
+        qdd = np.empty((k, n))
+        qdd[:, idx] = qdd_msg
     out = (q < q_min) | (q > q_max)
     if np.any(out):
         i, j = np.argwhere(out)[0]
         raise MessageError(f'points[{i}].positions: {joint_names[j]} = {q[i, j]:.6g} rad outside the limits '
                            f'[{q_min[j]:.6g}, {q_max[j]:.6g}]')
     return Reference(t, q, qd, qdd, start=start)
+
+
+def _points_array(points, field: str, n: int) -> np.ndarray:
+    """``(len(points), n)`` array of one field of every trajectory point, validated in one pass.
+
+    Raises:
+        MessageError: a point with the wrong number of values, or a non-finite value (named by index).
+    """
+    rows = [getattr(p, field) for p in points]
+    bad = [i for i, r in enumerate(rows) if len(r) != n]
+    if bad:
+        raise MessageError(f'points[{bad[0]}].{field}: expected {n} values, got {len(rows[bad[0]])}')
+    arr = np.array(rows, dtype=float).reshape(len(rows), n)
+    if not np.isfinite(arr).all():
+        i, j = np.argwhere(~np.isfinite(arr))[0]
+        raise MessageError(f'points[{i}].{field}: non-finite value at index {[int(j)]}')
+    return arr
 
 
 class ComputedTorqueNode(Node):
