@@ -41,7 +41,7 @@ def make_backend(name: str, model, params: Mapping[str, Any]) -> Backend:
             return SimBackend(
                 model,
                 np.asarray(q0, dtype=float),
-                integration_dt=float(params.get('sim.integration_dt', 0.0005)),
+                integration_dt=float(params.get('sim.integration_dt', 0.001)),
                 velocity_loop_gain=float(params.get('sim.velocity_loop_gain', 300.0)),
                 viscous_friction=np.asarray(friction, dtype=float),
                 position_noise_std=float(params.get('sim.position_noise_std', 0.0)),

@@ -3,14 +3,16 @@
 Every cycle the loop (1) takes the loop lock and asks the :class:`~pa10_driver.controller.Controller`
 for the next command from the last measured state, (2) calls :meth:`Backend.exchange` with it and
 the real time since the previous cycle, (3) publishes an immutable :class:`LoopSnapshot` that the
-node's publisher timer reads without blocking the loop. The ROS callbacks never compute: they call
+node's publisher reads without blocking the loop (through :attr:`ServoLoop.on_snapshot`, at most
+once per ``notify_period``, so each state is published at most once). The ROS callbacks never compute: they call
 :meth:`ServoLoop.locked` and store into the controller.
 
 Scheduling: deadlines ``t0 + k·period`` on ``time.monotonic_ns``; the thread sleeps to the next
 deadline. A period longer than 2× nominal is late; it misses ``floor(period / nominal) − 1``
 command slots. Consecutive late periods add up to a run of misses (the PA10 brakes after 3 in a
-row); the longest run is kept. After a long stall the schedule restarts from now instead of firing a
-burst of catch-up cycles. No rclpy (core module).
+row); the longest run is kept. After a short stall (≤ ``max_catch_up`` periods) the next cycles run
+back to back until the schedule is met again (each integrates its real, short dt); after a longer
+one the schedule restarts from now instead of firing a burst of catch-up cycles. No rclpy (core module).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import gc
 import math
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -87,6 +89,14 @@ class ServoLoop:
 
     def __init__(self, backend: Backend, controller: Controller, period: float = 0.002,
                  stats_window: int = 30000, freeze_gc: bool = True) -> None:
+        #: Called from the loop thread after a cycle, at most once per :attr:`notify_period` [s] (the
+        #: node publishes the new snapshot, or triggers a guard condition for the executor). Cheap.
+        self.on_snapshot: Callable[[], None] | None = None
+        self.notify_period = float(period)
+        self._next_notify_ns = 0
+        #: After a stall of up to this many periods the loop runs the missed deadlines back to back
+        #: (keeping the average rate); after a longer one it restarts the schedule from now.
+        self.max_catch_up = 5
         if not (period > 0 and math.isfinite(period)):
             raise ValueError(f'period must be > 0, got {period!r}')
         self.backend = backend
@@ -167,8 +177,8 @@ class ServoLoop:
             self._max_compute = max(self._max_compute, comp)
             next_deadline += period_ns
             now2 = time.monotonic_ns()
-            if now2 - next_deadline > period_ns:
-                next_deadline = now2  # a stall: restart the schedule instead of a catch-up burst
+            if now2 - next_deadline > self.max_catch_up * period_ns:
+                next_deadline = now2  # a long stall: restart the schedule instead of a catch-up burst
             delay = next_deadline - now2
             if delay > 0:
                 time.sleep(delay * 1e-9)
@@ -201,6 +211,16 @@ class ServoLoop:
         self._n += 1
         snap = LoopSnapshot(state, cmd, self._n, time.time_ns())
         self._snapshot = snap  # one reference assignment: readers never see a half-written snapshot
+        # (a quarter cycle early counts as on time: at notify_period = period every cycle notifies)
+        if self.on_snapshot is not None and now_ns + self._period_ns // 4 >= self._next_notify_ns:
+            # Time-based: the publish rate holds even when the loop loses cycles; one snapshot per
+            # notification; a long gap restarts the schedule instead of a burst.
+            step = int(self.notify_period * 1e9)
+            self._next_notify_ns = max(self._next_notify_ns + step, now_ns - step // 2)
+            try:
+                self.on_snapshot()
+            except Exception as exc:  # noqa: BLE001 - a publisher problem must not stop the loop
+                self.error = f'on_snapshot: {exc}'
         return snap
 
     def open_for_test(self) -> None:

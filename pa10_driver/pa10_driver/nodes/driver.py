@@ -5,7 +5,7 @@ Thin layer over the core: parameters from :data:`SCHEMA`, message conversion wit
 runs on its own thread (:class:`pa10_driver.servo_loop.ServoLoop`); the callbacks here only validate
 and store into the controller under the loop lock, and the timers publish the loop's latest snapshot.
 
-Publishes ``joint_states`` (sensor_msgs/JointState, ``state_rate``), ``driver_state``
+Publishes ``joint_states`` (sensor_msgs/JointState, ``state_rate``, each a fresh servo-loop state), ``driver_state``
 (pa10_msgs_py/DriverState), ``/diagnostics`` (~1 Hz) and ``robot_description`` (latched).
 Subscribes ``command/position``, ``command/velocity``, ``command/effort`` (sensor_msgs/JointState,
 the named joints' position / velocity / effort field) and ``joint_trajectory``
@@ -52,7 +52,8 @@ SCHEMA: tuple[Param, ...] = (
           choices=tuple(available_presets())),
     Param('initial_positions', _READY, 'initial joint angles of the simulated arm (default the ready pose)',
           'rad', (-4.5, 4.5), read_only=True),
-    Param('state_rate', 500.0, 'joint_states publish rate', 'Hz', (1.0, 1000.0), read_only=True),
+    Param('state_rate', 500.0, 'joint_states publish rate (at most one state per servo cycle)', 'Hz',
+          (1.0, 1000.0), read_only=True),
     Param('driver_state_rate', 10.0, 'driver_state publish rate', 'Hz', (0.1, 100.0), read_only=True),
     Param('diagnostics_rate', 1.0, '/diagnostics publish rate', 'Hz', (0.1, 10.0), read_only=True),
     Param('cycle_period', 0.002, 'servo loop period (the PA10 controller cycle)', 's', (0.0005, 0.02),
@@ -63,9 +64,11 @@ SCHEMA: tuple[Param, ...] = (
     Param('position_gain', 20.0, 'position loop gain K_p (speed = qd_ref + K_p (q_ref - q))', '1/s',
           (0.1, 200.0)),
     Param('start_enabled', True, 'release the brakes at start (servo power on)', read_only=True),
+    Param('publish_in_loop', True, 'publish joint_states from the servo-loop thread (else the executor '
+          'publishes each snapshot on a guard condition the loop triggers)', read_only=True),
     Param('freeze_gc', True, 'gc.freeze() start-up objects before the servo loop starts', read_only=True),
     # --- sim backend ---------------------------------------------------------------------------
-    Param('sim.integration_dt', 0.0005, 'largest physics substep (>= 1 kHz)', 's', (1e-5, 1e-3), read_only=True),
+    Param('sim.integration_dt', 0.001, 'largest physics substep (>= 1 kHz)', 's', (1e-5, 1e-3), read_only=True),
     Param('sim.velocity_loop_gain', 300.0, 'bandwidth of the simulated servo velocity loop', '1/s',
           (1.0, 1000.0), read_only=True),
     Param('sim.viscous_friction', [0.0] * 7, 'viscous friction per joint (one value: all joints)', 'N·m·s/rad',
@@ -125,8 +128,15 @@ class DriverNode(Node):
         self._js = JointState()
         self._js.name = list(self.joint_names)
         self._last_cycle = -1
+        # joint_states: the loop triggers a guard condition every k-th cycle and the executor
+        # publishes that snapshot (no timer beating against the loop, each state published once).
+        self.loop.notify_period = 1.0 / self.cfg['state_rate']
+        if self.cfg['publish_in_loop']:
+            self.loop.on_snapshot = self._publish_joint_states
+        else:
+            self._js_guard = self.create_guard_condition(self._publish_joint_states)
+            self.loop.on_snapshot = self._js_guard.trigger
         self.loop.start()
-        self.create_timer(1.0 / self.cfg['state_rate'], self._publish_joint_states)
         self.create_timer(1.0 / self.cfg['driver_state_rate'], self._publish_driver_state)
         self.create_timer(1.0 / self.cfg['diagnostics_rate'], self._publish_diagnostics)
         self.get_logger().info(
@@ -307,6 +317,7 @@ class DriverNode(Node):
 
     def destroy_node(self) -> None:
         """Stop the servo loop (brakes on, backend closed), then destroy the node."""
+        self.loop.on_snapshot = None
         self.loop.stop()
         super().destroy_node()
 
