@@ -1,0 +1,143 @@
+#!/usr/bin/env python3
+"""Benchmark: the driver's 2 ms servo loop with the sim backend, and joint_states latency.
+
+Measures, in one run:
+
+* **servo-loop period jitter in the driver process**: the ``driver`` executable (sim backend,
+  default parameters: joint_states at 500 Hz published from the loop thread) started as ``ros2 run``
+  would, moving in VELOCITY mode on a 100 Hz command stream from this process; the figures are the
+  loop's own statistics from ``driver_state`` at the end (median is not in the message: mean, p99,
+  max, missed cycles, longest run of consecutive misses, compute time);
+* **joint_states latency** to a subscriber in this (another) process: receive time − header stamp
+  (both the system clock), median / p99 / max, and the received rate;
+* the peer, **the bare loop without ROS** (:class:`ServoLoop` + :class:`SimBackend` in this process, HOLD
+  with brakes released), with and without ``gc.freeze()``: median, p99, max, missed, longest run.
+
+Prints one table, writes ``bench/results/bench_driver.json``, exits 0 (targets are reported, never
+asserted; issue 4: no missed cycle over 60 s on an idle machine, p99 period error ≤ 0.5 ms, never 3
+missed in a row).
+
+Usage: ``scripts/with_env.sh python -P bench/bench_driver.py [--seconds 60] [--bare-seconds 20]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import threading
+import time
+
+import numpy as np
+
+CYCLE = 0.002  # [s] the PA10 controller cycle
+
+
+def bare_loop(seconds: float, freeze_gc: bool) -> dict:
+    """Run ServoLoop + SimBackend in this process for ``seconds``; return its statistics."""
+    from pa10_driver.controller import Controller, ControllerConfig
+    from pa10_driver.servo_loop import ServoLoop
+    from pa10_driver.sim import SimBackend
+    from pa10_kinematics import load_model
+
+    model = load_model()
+    loop = ServoLoop(SimBackend(model, integration_dt=0.001), Controller(model, ControllerConfig(), enabled=True),
+                     CYCLE, stats_window=int(seconds / CYCLE) + 10, freeze_gc=freeze_gc)
+    loop.start()
+    time.sleep(seconds)  # a benchmark runs for a duration by definition
+    s = loop.stats()
+    loop.stop()
+    return {'cycles': s.cycles, 'period_median_ms': s.period_median * 1e3, 'period_p99_ms': s.period_p99 * 1e3,
+            'period_max_ms': s.period_max * 1e3, 'missed_cycles': s.missed_cycles,
+            'late_cycles': s.late_cycles, 'max_consecutive_missed': s.max_consecutive_missed,
+            'compute_mean_ms': s.compute_mean * 1e3}
+
+
+def driver_process(seconds: float) -> tuple[dict, dict]:
+    """Run the driver executable; return (loop statistics from driver_state, joint_states latency)."""
+    from sensor_msgs.msg import JointState
+
+    from pa10_msgs_py import names
+    from pa10_msgs_py.msg import DriverState
+    from pa10_msgs_py.srv import SetMode
+    from pa10_msgs_py.testing import RosHarness
+
+    lat: list[float] = []
+    lock = threading.Lock()
+    with RosHarness() as ros:
+        def on_js(msg: JointState) -> None:
+            now = time.time_ns()
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            with lock:
+                lat.append((now - stamp) * 1e-9)
+
+        ros.node.create_subscription(JointState, names.JOINT_STATES, on_js, names.STATE_RECORD_QOS)
+        states = ros.collect(names.DRIVER_STATE, DriverState, keep=5)
+        ros.run('pa10_driver', 'driver')
+        states.wait_for_count(1, 60.0)
+        ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.VELOCITY), 30.0)
+        pub = ros.publisher(names.COMMAND_VELOCITY, JointState, names.COMMAND_PUB_QOS)
+        t_start = time.monotonic()
+
+        def stream() -> None:
+            # a slow back-and-forth on W2 (wide range), 100 Hz like a teleoperation client
+            v = 0.3 * np.sign(np.sin(2 * np.pi * (time.monotonic() - t_start) / 4.0))  # [rad/s]
+            pub.publish(JointState(name=['pa10_w2'], velocity=[float(v)]))
+
+        ros.node.create_timer(0.01, stream)
+        with lock:
+            lat.clear()
+        c0 = states.last.cycles
+        t0 = time.monotonic()
+        time.sleep(seconds)
+        elapsed = time.monotonic() - t0
+        with lock:
+            got = np.array(lat)
+        s = states.wait_for_message(lambda m: m.cycles > c0, 30.0)
+        loop = {'cycles': s.cycles, 'cycles_per_s': (s.cycles - c0) / elapsed, 'period_mean_ms': s.period_mean * 1e3,
+                'period_p99_ms': s.period_p99 * 1e3, 'period_max_ms': s.period_max * 1e3,
+                'missed_cycles': s.missed_cycles, 'max_consecutive_missed': s.max_consecutive_missed,
+                'compute_mean_ms': s.compute_mean * 1e3, 'commands_accepted': s.commands_accepted,
+                'command_timeouts': s.command_timeouts}
+    latency = {'messages': int(got.size), 'rate_hz': got.size / elapsed,
+               'median_ms': float(np.median(got) * 1e3) if got.size else float('nan'),
+               'p99_ms': float(np.percentile(got, 99) * 1e3) if got.size else float('nan'),
+               'max_ms': float(got.max() * 1e3) if got.size else float('nan')}
+    return loop, latency
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print the table."""
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--seconds', type=float, default=60.0, help='duration of the driver-process run [s]')
+    ap.add_argument('--bare-seconds', type=float, default=20.0, help='duration of each bare-loop run [s]')
+    args = ap.parse_args(argv)
+    load = os.getloadavg()
+    print(f'load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores')
+    loop, lat = driver_process(args.seconds)
+    bare = {f'gc_freeze={fz}': bare_loop(args.bare_seconds, fz) for fz in (True, False)}
+    print(f'\nservo loop, 2 ms, sim backend, inside the driver process ({args.seconds:.0f} s, VELOCITY stream):')
+    print(f'  cycles/s {loop["cycles_per_s"]:.1f}  period mean {loop["period_mean_ms"]:.3f} ms  '
+          f'p99 {loop["period_p99_ms"]:.3f} ms  max {loop["period_max_ms"]:.2f} ms  '
+          f'missed {loop["missed_cycles"]}  longest run {loop["max_consecutive_missed"]}  '
+          f'compute mean {loop["compute_mean_ms"]:.3f} ms')
+    print(f'joint_states to another process: {lat["messages"]} messages, {lat["rate_hz"]:.1f} Hz, latency '
+          f'median {lat["median_ms"]:.3f} ms  p99 {lat["p99_ms"]:.3f} ms  max {lat["max_ms"]:.2f} ms')
+    print(f'\npeer: the bare loop without ROS ({args.bare_seconds:.0f} s each, HOLD, brakes released):')
+    print('  variant            median ms  p99 ms   max ms   missed  longest run  compute ms')
+    for k, b in bare.items():
+        print(f'  {k:<18} {b["period_median_ms"]:9.3f} {b["period_p99_ms"]:7.3f} {b["period_max_ms"]:8.2f} '
+              f'{b["missed_cycles"]:8d} {b["max_consecutive_missed"]:12d} {b["compute_mean_ms"]:11.3f}')
+    out = {'load_average': load, 'driver_loop': loop, 'joint_states_latency': lat, 'bare_loop': bare,
+           'seconds': args.seconds, 'bare_seconds': args.bare_seconds}
+    os.makedirs(os.path.join(os.path.dirname(os.path.abspath(__file__)), 'results'), exist_ok=True)
+    path = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'results', 'bench_driver.json')
+    with open(path, 'w', encoding='utf-8') as f:
+        json.dump(out, f, indent=2)
+    print(f'\nwritten {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
