@@ -1,0 +1,148 @@
+#!/usr/bin/env python3
+"""Benchmark of the servo: compute time per cycle, loop period, and twist → driver-command latency.
+
+1. Compute per cycle (ROS-free, in this process), median and p99 over ``--cycles`` cycles of a
+   twist command from a bent pose, side by side:
+   * the servo core, ``normal`` mode (``Servo.step``: kinematics, DLS with the arm-angle null space,
+     condition number, limits, smoothing, anti-drift);
+   * the servo core, ``thesis`` mode;
+   * the thesis's plain cycle written directly: ``jacobian(q)`` then ``Jᵀ (J Jᵀ)⁻¹ v`` and an Euler
+     step (numpy solve), and the same with ``numpy.linalg.pinv``;
+   * parts: ``servo_kinematics`` (pose, J, ψ, J_ψ in one pass) vs ``frames()``; ``dls_velocity``.
+2. Through DDS (``--no-ros`` skips it), the ``servo`` executable with the simulated driver: the
+   latency from a twist's header stamp to the arrival of the first ``command/velocity`` it causes
+   (the servo idle before each twist), ``--rounds`` rounds per mode; and the servo loop's period
+   and compute statistics as the node logs them.
+
+Timing on a shared machine is pessimistic. Prints a table; exits 0.
+Usage: ``scripts/with_env.sh python bench/bench_servo.py [--cycles N] [--rounds N] [--no-ros]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import time
+
+import numpy as np
+
+from pa10_kinematics import frames, jacobian, load_model
+from pa10_kinematics.servo import CommandKind, Servo, ServoCommand, ServoParams, dls_velocity
+from pa10_kinematics.servo_kinematics import servo_kinematics
+
+
+def stats(samples: list[float]) -> tuple[float, float]:
+    a = np.asarray(samples) * 1e6
+    return float(np.median(a)), float(np.percentile(a, 99))
+
+
+def compute_bench(cycles: int) -> list[tuple[str, float, float]]:
+    m = load_model()
+    q0 = np.radians([10.0, 40.0, 20.0, 70.0, -30.0, 60.0, 15.0])
+    v = np.array([0.0, 0.02, 0.01, 0.0, 0.0, 0.0])
+    rows = []
+    for mode in ('normal', 'thesis'):
+        s = Servo(ServoParams(mode=mode), m)
+        s.reset(q0)
+        ts = []
+        for i in range(cycles):
+            cmd = ServoCommand(kind=CommandKind.TWIST, stamp=i * 0.002, twist=v)
+            t0 = time.perf_counter()
+            s.step(cmd, i * 0.002)
+            ts.append(time.perf_counter() - t0)
+        rows.append((f'servo core, {mode} mode (Servo.step)', *stats(ts)))
+    for name, inv in (('thesis cycle: jacobian + J^T solve(J J^T, v) + Euler', 'solve'),
+                      ('thesis cycle: jacobian + pinv(J) v + Euler', 'pinv')):
+        q = q0.copy()
+        ts = []
+        for _ in range(cycles):
+            t0 = time.perf_counter()
+            J = jacobian(q, m)
+            qd = J.T @ np.linalg.solve(J @ J.T, v) if inv == 'solve' else np.linalg.pinv(J) @ v
+            q = q + 0.002 * qd
+            ts.append(time.perf_counter() - t0)
+        rows.append((name, *stats(ts)))
+    for name, fn in (('part: servo_kinematics (pose, J, psi, J_psi)', lambda: servo_kinematics(q0, m)),
+                     ('part: kinematics.frames (pose chain only)', lambda: frames(q0, m))):
+        ts = []
+        for _ in range(cycles):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+        rows.append((name, *stats(ts)))
+    k = servo_kinematics(q0, m)
+    ts = []
+    for _ in range(cycles):
+        t0 = time.perf_counter()
+        dls_velocity(k.J, v, 0.02, 0.02, k.J_psi, 0.0)
+        ts.append(time.perf_counter() - t0)
+    rows.append(('part: dls_velocity with the arm-angle null space', *stats(ts)))
+    return rows
+
+
+def latency_bench(rounds: int, mode: str) -> tuple[list[float], str]:
+    from geometry_msgs.msg import TwistStamped
+    from sensor_msgs.msg import JointState
+
+    from pa10_msgs_py import names
+    from pa10_msgs_py.conversions import time_to_ns
+    from pa10_msgs_py.msg import ServoStatus
+    from pa10_msgs_py.testing import RosHarness
+
+    lat = []
+    with RosHarness() as ros:
+        ros.run('pa10_driver', 'driver')
+        servo = ros.run('pa10_kinematics', 'servo', parameters={'mode': mode})
+        status = ros.collect(names.SERVO_STATUS, ServoStatus, keep=5)
+        cmds = ros.collect(names.COMMAND_VELOCITY, JointState, qos=names.COMMAND_QOS, keep=5)
+        status.wait_for(lambda ms: bool(ms) and ms[-1].code == ServoStatus.IDLE, 60.0, 'servo idle')
+        pub = ros.publisher(names.SERVO_TWIST, TwistStamped, names.COMMAND_PUB_QOS)
+        ros.wait_for_subscribers(pub, 1, 30.0)
+        clock = ros.node.get_clock()
+        for _ in range(rounds):
+            # Idle: no command/velocity for 0.3 s (the servo stopped publishing after the halt).
+            ros.wait_until(lambda: cmds.last is None or time.monotonic() - cmds.receive_times[-1] > 0.3, 10.0,
+                           'servo idle')
+            cmds.clear()
+            m = TwistStamped()
+            m.header.frame_id = names.BASE_FRAME
+            m.twist.linear.z = 0.001
+            now = clock.now()
+            m.header.stamp = now.to_msg()
+            pub.publish(m)
+            cmds.wait_for_count(1, 5.0)
+            first = cmds.messages[0]
+            arrival_ns = clock.now().nanoseconds
+            # The first command's own stamp is the servo cycle that saw the twist; use the arrival.
+            lat.append((arrival_ns - time_to_ns(m.header.stamp)) * 1e-9)
+            del first
+        time.sleep(0.0)
+        log = servo.output()
+    servo_log = servo.output() if not log else log
+    stat_lines = re.findall(r'loop: .*', servo_log)
+    return lat, (stat_lines[-1] if stat_lines else 'no loop statistics logged (run shorter than 10 s)')
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('--cycles', type=int, default=3000)
+    ap.add_argument('--rounds', type=int, default=30)
+    ap.add_argument('--no-ros', action='store_true')
+    args = ap.parse_args(argv)
+    print(f'compute per cycle ({args.cycles} cycles):')
+    print(f'  {"":58s} {"median [us]":>12s} {"p99 [us]":>10s}')
+    for name, med, p99 in compute_bench(args.cycles):
+        print(f'  {name:58s} {med:12.1f} {p99:10.1f}')
+    if not args.no_ros:
+        for mode in ('normal', 'thesis'):
+            lat, loop = latency_bench(args.rounds, mode)
+            a = np.asarray(lat) * 1e3
+            print(f'twist stamp -> command/velocity arrival, servo {mode} mode ({len(a)} rounds): median '
+                  f'{np.median(a):.2f} ms, p90 {np.percentile(a, 90):.2f} ms, max {a.max():.2f} ms')
+            print(f'  servo {loop}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
