@@ -35,6 +35,17 @@ from pa10_kinematics.kinematics import (
     rotation_error,
     wrist_centre,
 )
+from pa10_kinematics.servo import (
+    CommandKind,
+    Servo,
+    ServoCode,
+    ServoCommand,
+    ServoOutput,
+    ServoParams,
+    dls_velocity,
+    thesis_velocity,
+)
+from pa10_kinematics.servo_kinematics import ServoKinematics, servo_kinematics
 from pa10_kinematics.model import (
     DynamicParameters,
     Pa10Model,
@@ -55,4 +66,7 @@ __all__ = [
     'IKBatchResult', 'IKCode', 'IKError', 'IKRequestResult', 'IKSolution', 'feasible_arm_angles', 'ik', 'ik_all',
     'ik_batch', 'ik_batch_all', 'ik_nearest', 'ik_path', 'limit_margin', 'max_margin_arm_angle', 'solve_ik',
     'wrap_to_limits',
+    # velocity-level servo (servo.py, servo_kinematics.py)
+    'CommandKind', 'Servo', 'ServoCode', 'ServoCommand', 'ServoKinematics', 'ServoOutput', 'ServoParams',
+    'dls_velocity', 'servo_kinematics', 'thesis_velocity',
 ]
