@@ -35,6 +35,15 @@ from pa10_kinematics.kinematics import (
     rotation_error,
     wrist_centre,
 )
+from pa10_kinematics.model import (
+    DynamicParameters,
+    Pa10Model,
+    available_dynamic_sets,
+    available_presets,
+    default_model,
+    load_dynamic_parameters,
+    load_model,
+)
 from pa10_kinematics.servo import (
     CommandKind,
     Servo,
@@ -46,15 +55,6 @@ from pa10_kinematics.servo import (
     thesis_velocity,
 )
 from pa10_kinematics.servo_kinematics import ServoKinematics, servo_kinematics
-from pa10_kinematics.model import (
-    DynamicParameters,
-    Pa10Model,
-    available_dynamic_sets,
-    available_presets,
-    default_model,
-    load_dynamic_parameters,
-    load_model,
-)
 
 __all__ = [
     'DynamicParameters', 'InputError', 'ModelError', 'Pa10Error', 'Pa10Model', 'SingularityError',
