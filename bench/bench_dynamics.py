@@ -173,6 +173,7 @@ def bench_dds(loop: str, seconds: float, use_driver: bool) -> dict:
         'max_consecutive_missed': int(last['max_consecutive_missed']),
         'node_compute_median_us': float(last['compute_median_us']),
         'node_compute_p99_us': float(last['compute_p99_us']),
+        'node_cycle_busy_median_us': float(last['cycle_busy_median_us']),
     }
 
 
@@ -204,12 +205,12 @@ def main(argv: list[str] | None = None) -> int:
         if results['dds']:
             print(f'\nNode over DDS at 500 Hz ({results["dds"][0]["source"]}, {args.seconds:g} s each; ms)')
             print(f'{"loop":7s} {"rate Hz":>8s} {"lat med":>8s} {"lat p99":>8s} {"lat max":>8s} {"per med":>8s} '
-                  f'{"per p99":>8s} {"per max":>8s} {"missed":>7s} {"run":>4s} {"comp µs":>8s}')
+                  f'{"per p99":>8s} {"per max":>8s} {"missed":>7s} {"run":>4s} {"comp µs":>8s} {"busy µs":>8s}')
             for d in results['dds']:
                 print(f'{d["loop"]:7s} {d["rate_hz"]:8.1f} {d["latency_median_ms"]:8.3f} {d["latency_p99_ms"]:8.3f} '
                       f'{d["latency_max_ms"]:8.2f} {d["period_median_ms"]:8.3f} {d["period_p99_ms"]:8.3f} '
                       f'{d["period_max_ms"]:8.2f} {d["missed_cycles"]:7d} {d["max_consecutive_missed"]:4d} '
-                      f'{d["node_compute_median_us"]:8.1f}')
+                      f'{d["node_compute_median_us"]:8.1f} {d["node_cycle_busy_median_us"]:8.1f}')
     out_dir = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'results')
     os.makedirs(out_dir, exist_ok=True)
     with open(os.path.join(out_dir, 'bench_dynamics.json'), 'w', encoding='utf-8') as f:

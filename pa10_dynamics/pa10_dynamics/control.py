@@ -555,6 +555,7 @@ class LoopStats:
         self.period = float(period)
         self._periods = np.zeros(size)
         self._compute = np.zeros(size)
+        self._busy = np.zeros(size)
         self._n = 0
         self._np = 0
         self._last: float | None = None
@@ -562,10 +563,17 @@ class LoopStats:
         self.max_consecutive_missed = 0
         self._run = 0
 
-    def record(self, t_start: float, compute: float) -> None:
-        """Record a cycle that started at ``t_start`` [s] and computed for ``compute`` [s]."""
+    def record(self, t_start: float, compute: float, busy: float | None = None) -> None:
+        """Record one cycle.
+
+        Args:
+            t_start: Start of the cycle [s] (monotonic).
+            compute: Controller compute time [s].
+            busy: Whole cycle, compute plus publishing [s] (default ``compute``).
+        """
         size = self._compute.size
         self._compute[self._n % size] = compute
+        self._busy[self._n % size] = compute if busy is None else busy
         self._n += 1
         if self._last is not None:
             p = t_start - self._last
@@ -586,6 +594,10 @@ class LoopStats:
             return {'median': 0.0, 'p99': 0.0, 'max': 0.0, 'mean': 0.0}
         return {'median': float(np.median(values)), 'p99': float(np.percentile(values, 99)),
                 'max': float(values.max()), 'mean': float(values.mean())}
+
+    def busy_summary(self) -> dict[str, float]:
+        """Whole-cycle (compute plus publishing) statistics of the kept cycles [s]."""
+        return self._summary(self._busy[:min(self._n, self._busy.size)])
 
     def compute_summary(self) -> dict[str, float]:
         """Compute-time statistics of the kept cycles [s]."""

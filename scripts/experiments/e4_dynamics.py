@@ -55,9 +55,9 @@ LABELS = ['S1', 'S2', 'S3', 'E1', 'E2', 'W1', 'W2']
 MASS_FACTORS = (1.0, 1.1, 1.2)
 #: Controller gains of the tracking runs (the node's defaults): ω = 30 rad/s, ζ = 1.
 OMEGA, ZETA = 30.0, 1.0
-#: Feedback bandwidth of the real-time runs on the driver: tolerates ~60 ms of loop delay (ω = 30: ~20 ms),
+#: Feedback bandwidth of the real-time runs on the driver: tolerates ~30 ms of loop delay (ω = 30: ~20 ms),
 #: which a loaded shared machine adds.
-OMEGA_REALTIME = 10.0
+OMEGA_REALTIME = 20.0
 
 
 def torques_and_checks(rate: float) -> dict:

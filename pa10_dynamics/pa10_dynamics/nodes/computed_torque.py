@@ -331,13 +331,15 @@ class ComputedTorqueNode(Node):
             if self._closing:
                 return
             try:
-                self._cycle_body(t0)
+                compute = self._cycle_body(t0)
             except Exception as exc:  # noqa: BLE001 - the loop must keep running and report
                 self.get_logger().error(f'control cycle failed: {type(exc).__name__}: {exc}',
                                         throttle_duration_sec=1.0)
-        self.stats.record(t0, time.monotonic() - t0)
+                compute = time.monotonic() - t0
+        self.stats.record(t0, compute, time.monotonic() - t0)
 
-    def _cycle_body(self, t0: float) -> None:
+    def _cycle_body(self, t0: float) -> float:
+        """One cycle; returns the controller's compute time [s] (state intake to torque, no publishing)."""
         ctl = self.controller
         with self._lock:
             st, self._latest_state = self._latest_state, None
@@ -354,6 +356,7 @@ class ComputedTorqueNode(Node):
                 self.get_logger().warning('reference refused: a fault hold is active; send it again once '
                                           'joint_states are valid')
         out = ctl.step(t0)
+        compute = time.monotonic() - t0
         if out.tau is not None:
             cmd = self._cmd
             cmd.header.stamp = _stamp_msg(ctl.measurement_time, cmd.header.stamp)
@@ -370,6 +373,7 @@ class ComputedTorqueNode(Node):
                 f'rejected states {c.states_rejected})')
             if self.get_parameter('request_driver_hold').value:
                 self._request_driver_hold()
+        return compute
 
     def _request_driver_hold(self) -> None:
         if not self.set_mode.service_is_ready():
@@ -386,6 +390,7 @@ class ComputedTorqueNode(Node):
         status = ctl.status
         c = ctl.counters
         comp = self.stats.compute_summary()
+        busy = self.stats.busy_summary()
         per = self.stats.period_summary()
         kv = {
             'status': status.name,
@@ -402,6 +407,8 @@ class ComputedTorqueNode(Node):
             'max_abs_error_rad': f'{float(np.max(np.abs(self._last_error))):.3e}',
             'compute_median_us': f'{comp["median"] * 1e6:.1f}',
             'compute_p99_us': f'{comp["p99"] * 1e6:.1f}',
+            'cycle_busy_median_us': f'{busy["median"] * 1e6:.1f}',
+            'cycle_busy_p99_us': f'{busy["p99"] * 1e6:.1f}',
             'period_median_ms': f'{per["median"] * 1e3:.3f}',
             'period_p99_ms': f'{per["p99"] * 1e3:.3f}',
             'period_max_ms': f'{per["max"] * 1e3:.3f}',
