@@ -69,7 +69,7 @@ class Rig:
         assert self.emulator.alive(), self.emulator.report()
 
     def recover(self) -> None:
-        """reset (alarm clear + start control in the backend) and enable until healthy; velocity mode.
+        """reset (alarm clear + start control in the backend), enable, velocity mode, until healthy.
 
         Retried with a bound: a reset that races the end of an injected fault (the alarm clear itself
         unanswered) leaves the fault latched, and the next attempt clears it.
@@ -77,18 +77,24 @@ class Rig:
         self.velocity = 0.0
 
         def attempt() -> bool:
+            before = self.emu(query='status')['stats']
             self.ros.call(self.reset_client, Trigger.Request(), timeout=10.0)
+            # The servo loop runs the alarm clear at its next cycle: wait until the controller saw it
+            # (A for all 7 axes, then S), so that nothing injected afterwards is cleared by it.
+            self.ros.wait_until(lambda: self._cleared_since(before), 20.0, 'the alarm clear reaching the controller')
             if not self.ros.call(self.enable_client, Trigger.Request(), timeout=10.0).success:
                 return False
+            mode = self.ros.call(self.set_mode, SetMode.Request(mode=SetMode.Request.VELOCITY), timeout=10.0)
+            if not mode.success:
+                return False
             try:
-                self.states.wait_for_message(lambda m: not m.fault and m.enabled and not any(m.alarm_codes), 3.0)
+                self.states.wait_for_message(lambda m: not m.fault and m.enabled and not any(m.alarm_codes)
+                                             and m.mode == DriverState.MODE_VELOCITY, 3.0)
             except WaitTimeout:
                 return False
             return True
 
-        self.ros.wait_until(attempt, 40.0, 'the driver healthy again after reset + enable')
-        resp = self.ros.call(self.set_mode, SetMode.Request(mode=SetMode.Request.VELOCITY), timeout=10.0)
-        assert resp.success, resp.message
+        self.ros.wait_until(attempt, 40.0, 'the driver healthy again after reset + enable + velocity mode')
 
     def move_until(self, velocity: float, predicate, what: str, timeout: float = 30.0) -> None:
         """Stream ``velocity`` to S1 until ``predicate(joint_states message)`` holds.
@@ -110,6 +116,10 @@ class Rig:
             last = self.states.last
             if last is not None and last.fault:
                 self.recover()
+
+    def _cleared_since(self, before: dict) -> bool:
+        now = self.emu(query='status')['stats']
+        return now['a_frames'] >= before['a_frames'] + 7 and now['s_frames'] > before['s_frames']
 
     def fault(self, what: str, predicate=lambda m: True, resume_velocity: float | None = None) -> DriverState:
         """Wait for a latched fault with the brakes on for which ``predicate`` holds; check both alive.
@@ -148,9 +158,13 @@ def test_driver_moves_the_emulated_arm_and_brakes_on_missed_and_late_replies():
         rig.recover()  # a start-up stall of this machine may have faulted it already: start clean
         q0 = rig.position()
         rig.move_until(0.25, lambda m: m.position[0] > q0 + 0.05, 'S1 moving in velocity mode')
+        # Stopped, joint_states shows the controller's own angle (as decoded from the replies).
+        rig.velocity = 0.0
+        ros.wait_until(lambda: abs(rig.emu(query='status')['velocity'][0]) < 1e-3, 20.0, 'S1 stopped')
         truth = rig.emu(query='status')
         assert truth['state'] == 'CONTROL'
-        assert abs(truth['position'][0] - rig.position()) < 0.05  # joint_states shows the controller's angle
+        rig.joints.wait_for_message(lambda m: abs(m.position[0] - truth['position'][0]) < 1e-3, 20.0,
+                                    'joint_states equal to the controller angle')
 
         # Dropped replies (controller off / cable cut for 50 cycles): fault, brakes, no crash.
         rig.emu(fault='drop', n=50)

@@ -239,6 +239,7 @@ class ControllerEmulator:
         #: The emulator's log: ``(time [s], text)``, the newest :data:`EVENT_LOG_LENGTH` entries.
         self.events: collections.deque[tuple[float, str]] = collections.deque(maxlen=EVENT_LOG_LENGTH)
         self.stats = {'frames': 0, 'replies': 0, 'dropped': 0, 'ignored': 0, 'ticks': 0, 'c_frames': 0,
+                      'a_frames': 0, 's_frames': 0,
                       'rejected': 0}
         self._triggers: list[_Trigger] = []
         self._t0: float | None = None
@@ -466,8 +467,10 @@ class ControllerEmulator:
             if len(frame) < need.get(h.cmd, p.HEADER_LEN):
                 return self._short(frame, f'{chr(h.cmd)} frame of {len(frame)} bytes')
             if h.cmd == p.CMD_ALARM_CLEAR:
+                self.stats['a_frames'] += 1
                 self._on_alarm_clear(p.decode_alarm_clear(frame))
             elif h.cmd == p.CMD_START:
+                self.stats['s_frames'] += 1
                 self._on_start()
             elif h.cmd == p.CMD_END:
                 self._on_end()
