@@ -138,6 +138,7 @@ class Player(Node):
         self._stop = threading.Event()
         self.published = 0
         self.lateness: list[float] = []  # [s] how late each message went out
+        self.error: Exception | None = None  # why playback stopped early, if it failed
         self._thread = threading.Thread(target=self._play, name='play', daemon=True)
 
     def start(self) -> None:
@@ -204,8 +205,6 @@ class Player(Node):
             self.error = exc
         finally:
             self.done.set()
-
-    error: Exception | None = None
 
     def summary(self) -> str:
         """``played N messages ...; lateness median / p99 / max [ms]``."""

@@ -331,7 +331,7 @@ def test_serialized_bytes_are_the_cdr_prefix_rosbags_accepts():
 # --- splitting, recovery -------------------------------------------------------------------------
 
 def test_split_by_size(tmp_path):
-    with bag.BagWriter(tmp_path / 'b', max_bag_size=4096, chunk_size=1024, compression='none') as w:
+    with bag.BagWriter(tmp_path / 'b', max_bag_size=4096, chunk_size=1024, compression='none', fsync=False) as w:
         w.add_topic('joint_states', 'sensor_msgs/msg/JointState')
         for i in range(400):
             w.write_message('joint_states', joint_state(i), T0 + i * DT)
@@ -347,7 +347,7 @@ def test_split_by_size(tmp_path):
 
 
 def test_split_by_duration(tmp_path):
-    with bag.BagWriter(tmp_path / 'b', max_bag_duration=0.2) as w:
+    with bag.BagWriter(tmp_path / 'b', max_bag_duration=0.2, fsync=False) as w:
         w.add_topic('joint_states', 'sensor_msgs/msg/JointState')
         for i in range(500):  # 1 s of log time at 500 Hz → 5 files of 0.2 s
             w.write_message('joint_states', joint_state(i), T0 + i * DT)
