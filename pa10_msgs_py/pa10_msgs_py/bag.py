@@ -48,6 +48,8 @@ import yaml
 import zstandard
 from mcap.exceptions import McapError
 
+#: libyaml's dumper when present (10x faster than PyYAML's: metadata.yaml is rewritten at each split).
+_YAML_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
 #: What the mcap library raises on damaged or truncated data.
 _READ_ERRORS = (McapError, ValueError, EOFError, KeyError, OSError, struct.error, zstandard.ZstdError)
 
@@ -730,7 +732,7 @@ class BagWriter:
     def _write_metadata(self) -> None:
         meta = metadata_dict(self.path, self._files, list(self._topics.values()), self.ros_distro, self._custom_data)
         tmp = self.path / 'metadata.yaml.tmp'
-        tmp.write_text(yaml.safe_dump(meta, default_flow_style=False, sort_keys=False))
+        tmp.write_text(yaml.dump(meta, Dumper=_YAML_DUMPER, default_flow_style=False, sort_keys=False))
         tmp.replace(self.path / 'metadata.yaml')
 
     def _check_open(self) -> None:
