@@ -1095,17 +1095,26 @@ def normalise_argv(argv: Sequence[str]) -> list[str]:
     return out
 
 
+def config_from_args(args: argparse.Namespace) -> EmulatorConfig:
+    """The :class:`EmulatorConfig` of parsed options (``--reply_pad -1``: random pad bytes).
+
+    Raises:
+        ValueError: an invalid combination (see :class:`EmulatorConfig`).
+    """
+    fields = {f.name for f in dataclasses.fields(EmulatorConfig)}
+    kw = {k: v for k, v in vars(args).items() if k in fields}
+    kw['initial_positions'] = args.initial_positions
+    if kw.get('reply_pad', 0) is not None and kw['reply_pad'] < 0:
+        kw['reply_pad'] = None
+    return EmulatorConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in kw.items()})
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """The ``arcnet_emulator`` executable: serve until SIGINT/SIGTERM, then exit 0."""
     args = build_parser().parse_args(normalise_argv(sys.argv[1:] if argv is None else argv))
     logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.INFO),
                         format='[arcnet_emulator] %(levelname)s %(message)s')
-    fields = {f.name for f in dataclasses.fields(EmulatorConfig)}
-    kw = {k: v for k, v in vars(args).items() if k in fields}
-    kw['initial_positions'] = args.initial_positions
-    if kw.get('reply_pad', 0) < 0:
-        kw['reply_pad'] = None
-    config = EmulatorConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in kw.items()})
+    config = config_from_args(args)
     emulator = ControllerEmulator(config)
     for kind, params in parse_faults(args.faults):
         emulator.inject(kind, **params)

@@ -13,6 +13,8 @@ from pa10_driver.emulator import (
     EmulatorConfig,
     EmulatorServer,
     State,
+    build_parser,
+    config_from_args,
     control_request,
     handle_control,
     normalise_argv,
@@ -532,3 +534,18 @@ def test_fault_spec_and_ros_style_arguments():
     argv = normalise_argv(['--latency', '0.001', '--ros-args', '-p', 'port:=1234', '-r', '__node:=x',
                            '-p', 'faults:=drop,n=1'])
     assert argv == ['--latency', '0.001', '--port', '1234', '--faults', 'drop,n=1']
+
+
+def test_command_line_options_build_the_configuration():
+    assert config_from_args(build_parser().parse_args([])) == EmulatorConfig()
+    argv = normalise_argv(['--ros-args', '-p', 'initial_positions:=[0.0, 0.1, 0.0, 1.0, 0.0, 1.5, 0.0]',
+                           '-p', 'gear_ratios:=[100.0, 100.0, 80.0, 80.0, 50.0, 50.0, 50.0]',
+                           '-p', 'start_with_alarm:=true', '-p', 'cycle:=0.004', '-p', 'arm:=6C',
+                           '-p', 'reply_pad:=-1', '-p', 'comm_nominal:=8204'])
+    cfg = config_from_args(build_parser().parse_args(argv))
+    assert list(cfg.initial_positions) == [0.0, 0.1, 0.0, 1.0, 0.0, 1.5, 0.0]
+    assert cfg.gear_ratios == (100.0, 100.0, 80.0, 80.0, 50.0, 50.0, 50.0)
+    assert cfg.start_with_alarm and cfg.cycle == 0.004 and cfg.arm == '6C' and cfg.reply_pad is None
+    assert cfg.comm_nominal == 0x200C
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(['--start_with_alarm', 'maybe'])
