@@ -1,4 +1,8 @@
-"""The record / play nodes' ROS surface in-process: parameters from the schema, QoS matching rules."""
+"""The record / play nodes' ROS surface in-process: parameters from the schema, QoS matching rules.
+
+Marked ``integration``: the nodes live in a real rclpy context (own domain id, localhost only),
+although nothing crosses a process boundary.
+"""
 
 from __future__ import annotations
 
@@ -17,6 +21,8 @@ from pa10_msgs_py.bag_record import SCHEMA as RECORD_SCHEMA
 from pa10_msgs_py.bag_record import Recorder, request_qos
 from pa10_msgs_py.names import COMMAND_QOS, LATCHED_QOS, STATE_QOS, SUITE_TOPICS
 from pa10_msgs_py.testing import reserved_domain_id
+
+pytestmark = pytest.mark.integration
 
 
 @pytest.fixture
