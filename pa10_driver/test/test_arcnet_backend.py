@@ -416,3 +416,12 @@ def test_over_udp_late_reply_is_missed_then_skipped():
         assert be.stats.stale >= 1 and be.stats.timeouts == 1
         assert any('delayed' in t for t in emu.event_texts())
         be.close()
+
+
+def test_random_pad_byte_in_replies_is_ignored():
+    r = Rig(emu={'reply_pad': None})
+    r.be.open()
+    st = r.cycle(velocity(s0=0.1), 20)
+    assert not st.missed and st.fault == '' and r.be.stats.invalid == 0
+    pads = {r.emu.handle_frame(p.encode_start(k), r.clock())[0][1][3] for k in range(20)}
+    assert len(pads) > 1  # the emulator did send varying byte 3
