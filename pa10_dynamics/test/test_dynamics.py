@@ -234,3 +234,25 @@ def test_bad_inputs_raise_value_error_with_message(impl):
         dyn.forward_dynamics(q, q, [np.inf] * 7)
     with pytest.raises(ValueError, match='q'):
         dyn.gravity([[0.0] * 7])
+
+
+def test_parameter_set_from_a_data_file(tmp_path):
+    """Sets other than ``thesis`` come as data: a YAML file with ``dynamic_parameter_sets``."""
+    import yaml
+
+    src = load_model().dynamics
+    doc = {'dynamic_parameter_sets': {'heavy_wrist': {
+        'provenance': 'test set: thesis with a 1 kg heavier link 7',
+        'warnings': ['made up for a test'],
+        'masses': [*src.masses[:6].tolist(), float(src.masses[6]) + 1.0],
+        'com': src.com.tolist(), 'inertia_perp': src.inertia_perp.tolist(), 'inertia_par': src.inertia_par.tolist(),
+    }}}
+    path = tmp_path / 'sets.yaml'
+    path.write_text(yaml.safe_dump(doc))
+    q = np.array([0.0, np.pi / 2, 0, 0, 0, 0, 0])
+    for impl in ('thesis', 'pinocchio'):
+        dyn = load_dynamics(impl, 'heavy_wrist', parameter_file=str(path))
+        assert dyn.parameter_set == 'heavy_wrist' and dyn.provenance.startswith('test set')
+        extra = dyn.gravity(q) - load_dynamics(impl).gravity(q)
+        # 1 kg more at link 7's centre of mass, 0.022 m past the wrist: S2 lever d_se + d_ew + 0.022
+        assert extra[1] == pytest.approx(-G * 1.0 * (D_SE + D_EW + 0.022), abs=1e-9)

@@ -313,7 +313,7 @@ def plot_energy(res: dict, path: str) -> None:
 def plot_tracking(res: dict, path: str, title: str) -> None:
     keys = list(res)
     configs = sorted({res[k]['config'] for k in keys})
-    fig, axes = plt.subplots(len(MASS_FACTORS), len(configs), figsize=(4.5 * len(configs), 7), sharex=True,
+    fig, axes = plt.subplots(len(MASS_FACTORS), len(configs), figsize=(max(7.0, 4.5 * len(configs)), 7), sharex=True,
                              squeeze=False)
     for k in keys:
         r = res[k]

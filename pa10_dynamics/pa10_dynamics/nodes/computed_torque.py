@@ -328,11 +328,13 @@ class ComputedTorqueNode(Node):
     def _cycle(self) -> None:
         t0 = time.monotonic()
         with self._pub_lock:
-            if self._closing:
-                return
+            if self._closing or not self.context.ok():
+                return  # shutting down (Ctrl-C shuts the context down before destroy_node)
             try:
                 compute = self._cycle_body(t0)
             except Exception as exc:  # noqa: BLE001 - the loop must keep running and report
+                if not self.context.ok():
+                    return  # the context went down during the cycle
                 self.get_logger().error(f'control cycle failed: {type(exc).__name__}: {exc}',
                                         throttle_duration_sec=1.0)
                 compute = time.monotonic() - t0
@@ -421,8 +423,14 @@ class ComputedTorqueNode(Node):
 
     def _publish_status(self) -> None:
         with self._pub_lock:
-            if not self._closing:
+            if self._closing or not self.context.ok():
+                return
+            try:
                 self.pub_status.publish(self.status_message())
+            except Exception:
+                if self.context.ok():
+                    raise
+                # the context went down between the check and the publish (Ctrl-C): nothing to report
 
     # --- inverse_dynamics service -------------------------------------------------------------------
 
