@@ -131,11 +131,14 @@ class ServoCommand:
         """Raise :class:`~pa10_kinematics.errors.InputError` for a malformed command."""
         if self.frame not in TWIST_FRAMES:
             raise InputError(f'unknown twist frame {self.frame!r}; expected one of {list(TWIST_FRAMES)}')
-        tw = np.asarray(self.twist, dtype=float)
-        if tw.shape != (6,) or not np.all(np.isfinite(tw)):
-            raise InputError(f'twist: expected 6 finite values, got {tw.tolist()}')
-        jv = np.asarray(self.joint_velocity, dtype=float)
-        if jv.shape != (N_JOINTS,) or not np.all(np.isfinite(jv)):
+        tw = self.twist if isinstance(self.twist, np.ndarray) else np.asarray(self.twist, dtype=float)
+        # A sum is finite only if every element is (one call instead of isfinite + all).
+        if tw.shape != (6,) or not math.isfinite(float(tw.sum())):
+            raise InputError(f'twist: expected 6 finite values, got {np.asarray(tw).tolist()}')
+        jv = self.joint_velocity
+        if not isinstance(jv, np.ndarray):
+            jv = np.asarray(jv, dtype=float)
+        if jv.shape != (N_JOINTS,) or not math.isfinite(float(jv.sum())):
             raise InputError(f'joint_velocity: expected {N_JOINTS} finite values, got {jv.tolist()}')
         if not math.isfinite(self.arm_angle_rate):
             raise InputError(f'arm_angle_rate must be finite, got {self.arm_angle_rate!r}')
@@ -143,7 +146,7 @@ class ServoCommand:
             if self.pose is None:
                 raise InputError('pose command without a pose')
             T = np.asarray(self.pose, dtype=float)
-            if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+            if T.shape != (4, 4) or not math.isfinite(float(T.sum())):
                 raise InputError('pose: expected a finite 4x4 transform')
             R = T[:3, :3]
             if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
@@ -207,7 +210,7 @@ class ServoParams:
     hold_arm_angle: bool = True
     damping_threshold: float = 0.02
     max_damping: float = 0.02
-    arm_angle_damping: float = 1e-4
+    arm_angle_damping: float = 1e-6
     singularity_lower: float = 17.0
     singularity_hard: float = 30.0
     leaving_singularity_multiplier: float = 1.5
@@ -217,8 +220,8 @@ class ServoParams:
     velocity_limit_scale: float = 1.0
     acceleration_limit_scale: float = 1.0
     jerk_limit_scale: float = 1.0
-    cartesian_linear_acceleration: float = 1.0
-    cartesian_linear_jerk: float = 10.0
+    cartesian_linear_acceleration: float = 0.7
+    cartesian_linear_jerk: float = 7.0
     cartesian_angular_acceleration: float = 1.0
     cartesian_angular_jerk: float = 10.0
     path_catch_up_gain: float = 4.0
@@ -291,7 +294,7 @@ def thesis_velocity(J: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_damping: float,
                  J_psi: np.ndarray | None = None, psi_rate: float = 0.0,
-                 arm_angle_damping: float = 1e-4) -> tuple[np.ndarray, float, float, float, float]:
+                 arm_angle_damping: float = 1e-6) -> tuple[np.ndarray, float, float, float, float]:
     """Damped least squares with the arm angle in the null space (module doc, steps 3-4).
 
     Args:
@@ -318,7 +321,7 @@ def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_dam
     vv = float(v @ v)
     kappa_v = 1.0
     if vv > 0.0:
-        kappa_v = math.sqrt(max(float(lam[-1]) * float(np.sum(a * a / np.maximum(lam, 1e-300))) / vv, 1.0))
+        kappa_v = math.sqrt(max(float(lam[-1]) * float((a * a / np.maximum(lam, 1e-300)).sum()) / vv, 1.0))
     if J_psi is None:
         qd = J.T @ (V @ (inv * a))
         return qd, s_min, s_max, lam2, kappa_v
@@ -444,6 +447,8 @@ class Servo:
         self._stop_lo = self._q_min + np.asarray(p.joint_limit_margins, dtype=float)
         self._stop_hi = self._q_max - np.asarray(p.joint_limit_margins, dtype=float)
         self._slow = np.maximum(np.asarray(p.joint_limit_slowdown, dtype=float), 1e-9)
+        self._lim_lists = tuple(x.tolist() for x in (self._stop_lo, self._stop_hi, self._slow, self._v_max,
+                                                     self._a_max, self._j_max))
 
     def _reset_reference(self) -> None:
         self._p_ref: np.ndarray | None = None
@@ -571,7 +576,7 @@ class Servo:
         if command.frame == 'pa10_flange':
             v[:3] = k.R @ v[:3]
             v[3:] = k.R @ v[3:]
-        lin, ang = float(np.linalg.norm(v[:3])), float(np.linalg.norm(v[3:]))
+        lin, ang = math.sqrt(float(v[:3] @ v[:3])), math.sqrt(float(v[3:] @ v[3:]))
         if lin > p.max_linear_speed:
             v[:3] *= p.max_linear_speed / lin
         if ang > p.max_angular_speed:
@@ -608,10 +613,10 @@ class Servo:
             lag[:3] = self._p_raw - self._p_ref
             lag[3:] = _rotation_error(self._R_raw, self._R_ref)
             v_target = v_cmd + p.path_catch_up_gain * lag
-            v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or np.any(lag) else None, h)
+            v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or lag.any() else None, h)
             e_p = self._p_ref - k.p
             e_o = _rotation_error(self._R_ref, k.R)
-            if float(np.linalg.norm(e_p)) > p.max_reference_error:
+            if float(e_p @ e_p) > p.max_reference_error ** 2:
                 self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
                 self._p_raw, self._R_raw = k.p.copy(), k.R.copy()
                 self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
@@ -663,20 +668,20 @@ class Servo:
                                                         k.J_psi if use_psi else None, psi_des, p.arm_angle_damping)
             kappa = s_max / max(s_min, 1e-300)
             s_sing = 1.0
-            if kappa_v > p.singularity_lower and np.any(qd != 0.0):
+            if kappa_v > p.singularity_lower and qd.any():
                 s_sing, code, message = self._singularity_scale(q, qd, kappa, kappa_v, code, message)
         # Joint limits and velocity limits (uniform scaling keeps the direction).
         s_lim = self._limit_scale(q, qd * s_sing)
         if s_lim < 1.0 and code is ServoCode.OK:
             code, message = ServoCode.JOINT_LIMIT, 'approaching a joint limit: slowing down'
         qd_s = qd * (s_sing * s_lim)
-        peak = np.max(np.abs(qd_s) / self._v_max)
+        peak = float((abs(qd_s) / self._v_max).max())
         s_vel = 1.0 / peak if peak > 1.0 else 1.0
         scale = s_sing * s_lim * s_vel
         target = qd * scale
         # Jerk-limited smoothing: the commanded joint state follows the target velocity.
         a_direct = (target - self.qd) / h
-        if np.all(np.abs(a_direct) <= self._a_max) and np.all(np.abs(a_direct - self.qdd) <= self._j_max * h):
+        if (abs(a_direct) <= self._a_max).all() and (abs(a_direct - self.qdd) <= self._j_max * h).all():
             # The target is reachable within the acceleration and jerk limits in this cycle: take it
             # (ruckig would add a lag of a few cycles to every smooth change, joint by joint).
             qd_next = target
@@ -686,7 +691,7 @@ class Servo:
             q_next, qd_next, qdd_next = self._ruckig_step(q, target, h)
         # Last resort: never command past the stop points.
         over = (q_next > self._stop_hi) & (qd_next > 0) | (q_next < self._stop_lo) & (qd_next < 0)
-        if np.any(over):
+        if over.any():
             q_next = np.where(over, np.clip(q_next, self._stop_lo, self._stop_hi), q_next)
             qd_next = np.where(over, 0.0, qd_next)
             qdd_next = np.where(over, 0.0, qdd_next)
@@ -699,16 +704,16 @@ class Servo:
             del self._history[0]
         v_out = v_mean
         if self._track is not None and p.tracking_gain > 0.0:
-            v_out = np.clip(v_mean + p.tracking_gain * self._track, -self._v_max, self._v_max)
+            v_out = np.minimum(np.maximum(v_mean + p.tracking_gain * self._track, -self._v_max), self._v_max)
         # Advance the references with the scaled feed-forward.
         if cartesian and self._p_ref is not None and self._R_ref is not None:
-            if np.any(v_cmd[:3] != 0.0):
+            if v_cmd[:3].any():
                 self._p_raw = self._p_raw + (scale * h) * v_cmd[:3]
-            if np.any(v_cmd[3:] != 0.0):
+            if v_cmd[3:].any():
                 self._R_raw = _exp_so3((scale * h) * v_cmd[3:]) @ self._R_raw
-            if np.any(v_ff[:3] != 0.0):
+            if v_ff[:3].any():
                 self._p_ref = self._p_ref + (scale * h) * v_ff[:3]
-            if np.any(v_ff[3:] != 0.0):
+            if v_ff[3:].any():
                 self._R_ref = _exp_so3((scale * h) * v_ff[3:]) @ self._R_ref
             if scale < 1.0 - 1e-9 or lam2 > 0.0:
                 # Decelerated, halted or damped: the arm cannot follow the command, so the reference
@@ -722,11 +727,11 @@ class Servo:
                     self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
         if use_psi and self._psi_ref is not None and psi_rate != 0.0:
             self._psi_ref = _wrap(self._psi_ref + scale * h * psi_rate)
-        moving = bool(max(float(np.max(np.abs(qd_next))), float(np.max(np.abs(target)))) > MOVING_THRESHOLD)
+        moving = bool(max(float(abs(qd_next).max()), float(abs(target).max())) > MOVING_THRESHOLD)
         if code is ServoCode.OK and not message:
             message = 'ok' if kind is not CommandKind.NONE else 'holding'
         out_s = ServoOutput(q_next.copy(), v_out, qdd_next.copy(), code, message, kind.value, kappa, k.psi,
-                            psi_target, scale, float(np.linalg.norm(e_p)), float(np.linalg.norm(e_o)), moving)
+                            psi_target, scale, math.sqrt(float(e_p @ e_p)), math.sqrt(float(e_o @ e_o)), moving)
         self.last = out_s
         return out_s
 
@@ -776,13 +781,16 @@ class Servo:
         """Jerk-limited ramp of the commanded twist (``None``: ramp to rest); returns the mean over ``h``."""
         if v is None and not any(self._twist) and not any(self._twist_acc):  # at rest: nothing to smooth
             return np.zeros(6)
+        target = [0.0] * 6 if v is None else v.tolist()
+        if target == self._twist and not any(self._twist_acc):  # steady: the ramp is at its target
+            return np.array(target)
         inp, out = self._cinp, self._cout
         if self._cotg.delta_time != h:
             self._cotg.delta_time = h
         inp.current_position = [0.0] * 6
         inp.current_velocity = self._twist
         inp.current_acceleration = self._twist_acc
-        inp.target_velocity = [0.0] * 6 if v is None else v.tolist()
+        inp.target_velocity = target
         try:
             self._cotg.update(inp, out)
         except RuckigError:  # numerically degenerate input: take the target at once
@@ -819,20 +827,28 @@ class Servo:
         """Uniform scale (0..1) that keeps every joint within its slow-down profile (step 6).
 
         A joint moving toward a limit may be at most as fast as falls linearly to zero over the
-        slow-down zone before its stop point, and as fast as it can brake before the stop point
-        with half its acceleration limit (after the jerk-limited build-up of the deceleration).
+        slow-down zone before its stop point, as fast as it can brake before the stop point with
+        half its acceleration limit (after the jerk-limited build-up of the deceleration), and near
+        the stop point as fast as ``d/τ`` (τ = 2 a/j): an exponential approach that the jerk-limited
+        smoothing can follow, so the stop point is never overrun. Scalar code: 7 joints are cheaper
+        in floats than in numpy calls.
         """
-        d = np.where(qd > 0, self._stop_hi - q, q - self._stop_lo)
-        toward = qd != 0.0
-        if not np.any(toward):
-            return 1.0
-        dd = np.maximum(d[toward], 0.0)
-        a = 0.5 * self._a_max[toward]
-        speed = np.abs(qd[toward])
-        cur = np.abs(self.qd[toward])
-        brake = np.sqrt(2.0 * a * np.maximum(dd - cur * a / self._j_max[toward], 0.0))
-        # Near the stop point the speed falls as d/τ (τ = 2 a/j): an exponential approach that the
-        # jerk-limited smoothing can follow, so the stop point is never overrun.
-        tail = dd * (0.5 * self._j_max[toward] / self._a_max[toward])
-        allowed = np.minimum(np.minimum(self._v_max[toward] * np.minimum(dd / self._slow[toward], 1.0), brake), tail)
-        return float(min(1.0, np.min(allowed / speed)))
+        scale = 1.0
+        lo, hi, slow, vmax, amax, jmax = self._lim_lists
+        qd_cur = self.qd
+        for i, v in enumerate(qd.tolist()):
+            if v == 0.0:
+                continue
+            d = hi[i] - float(q[i]) if v > 0.0 else float(q[i]) - lo[i]
+            if d < 0.0:
+                d = 0.0
+            speed = abs(v)
+            a = 0.5 * amax[i]
+            allowed = vmax[i] * d / slow[i] if d < slow[i] else vmax[i]
+            rest = d - abs(float(qd_cur[i])) * a / jmax[i]
+            brake = math.sqrt(2.0 * a * rest) if rest > 0.0 else 0.0
+            tail = d * 0.5 * jmax[i] / amax[i]
+            allowed = min(allowed, brake, tail)
+            if allowed < speed * scale:
+                scale = allowed / speed
+        return scale

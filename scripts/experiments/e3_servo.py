@@ -105,7 +105,7 @@ def start_configuration(traj: str, psi: float, model) -> np.ndarray:
 
 # --- transports ------------------------------------------------------------------------------------
 
-def run_physics(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def run_physics(traj: str, psi: float, mode: str, settle: float, model, **overrides) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ROS-free closed loop; returns ``(t, q, qd)`` of the measured arm."""
     from pa10_driver.backend import AxisCommand, AxisMode
     from pa10_driver.sim import ArmPhysics
@@ -115,7 +115,7 @@ def run_physics(traj: str, psi: float, mode: str, settle: float, model) -> tuple
     dt = 1.0 / RATE
     q0 = start_configuration(traj, psi, model)
     arm = ArmPhysics(model, q0)
-    servo = Servo(ServoParams(mode=mode), model, dt)
+    servo = Servo(ServoParams(mode=mode, **overrides), model, dt)
     cmd = AxisCommand.hold(brakes=False)
     cmd.mode = np.full(7, int(AxisMode.SPEED))
     n = int(round((DURATION + settle) * RATE))
