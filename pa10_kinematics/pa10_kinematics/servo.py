@@ -604,21 +604,24 @@ class Servo:
                 v_cmd = self._base_twist(command, k)
             if self._p_ref is None:
                 self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
-                self._p_raw, self._R_raw = k.p.copy(), k.R.copy()
+                # Shared until a command moves them apart (then each gets a new array).
+                self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
             # The smoother follows the commanded twist plus a slow catch-up onto the commanded path
             # (the lag of its own ramps), so the reference is smooth and ends where the command ends.
             assert self._p_raw is not None and self._R_raw is not None
-            lag = np.empty(6)
-            lag[:3] = self._p_raw - self._p_ref
-            lag[3:] = _rotation_error(self._R_raw, self._R_ref)
+            lag = np.zeros(6)
+            if self._p_raw is not self._p_ref:
+                lag[:3] = self._p_raw - self._p_ref
+            if self._R_raw is not self._R_ref:
+                lag[3:] = _rotation_error(self._R_raw, self._R_ref)
             v_target = v_cmd + p.path_catch_up_gain * lag
             v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or lag.any() else None, h)
             e_p = self._p_ref - k.p
             e_o = _rotation_error(self._R_ref, k.R)
             if float(e_p @ e_p) > p.max_reference_error ** 2:
                 self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
-                self._p_raw, self._R_raw = k.p.copy(), k.R.copy()
+                self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
                 e_p, e_o = np.zeros(3), np.zeros(3)
                 message = message or 'pose reference restarted (error above max_reference_error)'
@@ -690,8 +693,11 @@ class Servo:
         else:
             q_next, qd_next, qdd_next = self._ruckig_step(q, target, h)
         # Last resort: never command past the stop points.
-        over = (q_next > self._stop_hi) & (qd_next > 0) | (q_next < self._stop_lo) & (qd_next < 0)
-        if over.any():
+        if (q_next > self._stop_hi).any() or (q_next < self._stop_lo).any():
+            over = (q_next > self._stop_hi) & (qd_next > 0) | (q_next < self._stop_lo) & (qd_next < 0)
+        else:
+            over = None
+        if over is not None and over.any():
             q_next = np.where(over, np.clip(q_next, self._stop_lo, self._stop_hi), q_next)
             qd_next = np.where(over, 0.0, qd_next)
             qdd_next = np.where(over, 0.0, qdd_next)
@@ -722,7 +728,7 @@ class Servo:
                 v_now = k.J @ v_mean
                 self._p_ref = k.p + h * v_now[:3]
                 self._R_ref = _exp_so3(h * v_now[3:]) @ k.R
-                self._p_raw, self._R_raw = self._p_ref.copy(), self._R_ref.copy()
+                self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 if scale <= 0.0:  # halted: a new command ramps up from rest
                     self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
         if use_psi and self._psi_ref is not None and psi_rate != 0.0:
