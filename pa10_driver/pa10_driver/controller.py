@@ -36,6 +36,11 @@ from pa10_driver.trajectory import ReferenceGenerator, Waypoint, waypoint_veloci
 #: 4.1); the driver treats as many missed replies in a row as a fault.
 MISSED_REPLIES_FAULT = 3
 
+#: A position stream is extrapolated for at most this many of its own intervals after the latest
+#: sample (rides out a late sample or a stalled cycle; after the stream's end the arm overshoots
+#: along the tangent by at most that long, then stops jerk-limited and returns).
+STREAM_HORIZON_INTERVALS = 5.0
+
 
 class Mode(enum.IntEnum):
     """Command modes (values of ``DriverState.mode`` and ``SetMode.Request.mode``)."""
@@ -114,6 +119,8 @@ class Controller:
         self._missed_in_row = 0
         self._fault_grace = 0
         self._pos_target = np.zeros(N_AXES)
+        self._pos_stream: tuple[float, float | None, np.ndarray] | None = None
+        self._pos_follow: tuple[float, np.ndarray, np.ndarray, float] | None = None
         self._vel_target = np.zeros(N_AXES)
         self._vel_out = np.zeros(N_AXES)
         self._eff_target = np.zeros(N_AXES)
@@ -211,8 +218,20 @@ class Controller:
         if clamped:
             self.counters.commands_clamped += 1
 
-    def command_position(self, idx: np.ndarray, q: np.ndarray) -> None:
+    def command_position(self, idx: np.ndarray, q: np.ndarray, now: float | None = None,
+                         stamp: float | None = None) -> None:
         """Position targets [rad] for the axes ``idx`` (POSITION mode), clamped to the margin.
+
+        A single target is reached and held (the reference stops there). A *stream* of targets (the
+        previous one less than ``command_timeout`` ago) is followed: the target velocity is the
+        stream's finite difference (over the message stamps when both are set, else the arrival
+        times), so the reference tracks the stream instead of stopping at every sample.
+
+        Args:
+            idx: ``(k,)`` axes.
+            q: ``(k,)`` targets [rad].
+            now: Arrival time [s] (monotonic), or ``None`` (no stream velocity).
+            stamp: The message's header stamp [s], or ``None`` / 0 when unset.
 
         Raises:
             CommandRefused: wrong mode, or brakes engaged (counted).
@@ -221,8 +240,32 @@ class Controller:
         target = self._pos_target.copy()
         target[idx] = q
         target, clamped = safety.clamp_positions(target, self.q_min, self.q_max, self.config.limit_margin)
+        velocity = np.zeros(N_AXES)
+        prev = self._pos_stream
+        if now is not None and prev is not None:
+            p_now, p_stamp, p_target = prev
+            use_stamps = bool(stamp) and bool(p_stamp)
+            dt = (stamp - p_stamp) if use_stamps else (now - p_now)  # type: ignore[operator]
+            if 0.0 < dt <= self.config.command_timeout:
+                velocity[idx] = (target[idx] - p_target[idx]) / dt
+        self._pos_stream = None if now is None else (now, stamp, target.copy())
         self._pos_target = target
-        self.gen.set_target(target)
+        # Follow the stream directly when it is consistent: the new sample lies where the
+        # reference extrapolates to within what the acceleration limits cover in one interval,
+        # and its velocity is within the limits. Anything else goes through the jerk-limited
+        # generator (a single target, the first sample of a stream, a jump).
+        follow = False
+        if np.any(velocity) and prev is not None and now is not None:
+            interval = now - prev[0]
+            jump = np.abs(target - self.gen.q)
+            follow = bool(np.all(np.abs(velocity) <= self.v_max) and
+                          np.all(jump <= self.a_max * interval ** 2 + np.abs(velocity) * 2 * interval))
+        if follow:
+            horizon = min(STREAM_HORIZON_INTERVALS * interval, self.config.command_timeout)
+            self._pos_follow = (now, target.copy(), velocity, horizon)  # compute() follows it
+        else:
+            self._pos_follow = None
+            self.gen.set_target(target, velocity)
         self._count(clamped)
 
     def command_velocity(self, idx: np.ndarray, v: np.ndarray, now: float) -> None:
@@ -340,7 +383,8 @@ class Controller:
             self._vel_out = safety.ramp_towards(self._vel_out, self._vel_target, self.a_max, dt)
             v = self._vel_out
         else:
-            q_ref, qd_ref = self.gen.step(dt)
+            ref = self._follow_stream(now, dt) if self.mode == Mode.POSITION and self._pos_follow else None
+            q_ref, qd_ref = ref if ref is not None else self.gen.step(dt)
             v = qd_ref + cfg.position_gain * (q_ref - q)
             if self.mode == Mode.EFFORT and not self._holding:
                 torque = self._eff_active
@@ -357,6 +401,32 @@ class Controller:
         return AxisCommand(mode=mode_arr, value=value, servo_on=np.ones(N_AXES, dtype=bool),
                            brake_on=np.zeros(N_AXES, dtype=bool))
 
+    def _follow_stream(self, now: float, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Reference of a position stream: the latest target extrapolated with the stream velocity.
+
+        ``q_ref = q_k + v_k (now − t_k)``, ``q̇_ref = v_k`` for at most
+        :data:`STREAM_HORIZON_INTERVALS` stream intervals (and at most ``command_timeout``) after the
+        sample; then the stream has ended and the jerk-limited
+        generator stops the arm where the extrapolation got to. The generator's state is kept equal to the stream reference, so that the stop (or a
+        later single target) starts smoothly from it.
+
+        Returns:
+            ``(q_ref, qd_ref)``, or ``None`` when the generator takes over.
+        """
+        t_cmd, base, v, horizon = self._pos_follow  # type: ignore[misc]
+        age = now - t_cmd
+        if age > horizon:
+            # no new sample within the horizon: stop (jerk-limited, from the current reference
+            # state) where the extrapolation has got to
+            self._pos_follow = None
+            self.gen.set_target(self.gen.q)
+            return None
+        q_ref = base + v * max(age, 0.0)
+        q_ref, _ = safety.clamp_positions(q_ref, self.q_min, self.q_max, self.config.limit_margin)
+        self.gen.q, self.gen.qd, self.gen.qdd = q_ref, v.copy(), np.zeros(N_AXES)
+        self.gen.active = False
+        return q_ref, v
+
     def _restart_from(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Begin the (new) mode with a hold at ``q``, decelerating from ``qd`` jerk-limited."""
         hold = np.clip(q, self.q_min, self.q_max)
@@ -364,6 +434,8 @@ class Controller:
         if np.any(qd):
             self.gen.set_target(hold)
         self._pos_target = hold.copy()
+        self._pos_stream = None
+        self._pos_follow = None
         self._vel_target = np.zeros(N_AXES)
         self._vel_out = np.zeros(N_AXES)
         self._eff_target = np.zeros(N_AXES)

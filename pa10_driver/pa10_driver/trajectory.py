@@ -106,10 +106,20 @@ class ReferenceGenerator:
         inp.target_acceleration = [0.0] * self.n
         inp.minimum_duration = float(min_duration) if min_duration > 0 else None
 
-    def set_target(self, q: np.ndarray) -> None:
-        """Move to the position target ``q`` ``(7,)`` [rad] and stop there (from the current reference)."""
+    def set_target(self, q: np.ndarray, qd: np.ndarray | None = None, min_duration: float = 0.0) -> None:
+        """Move to the position target ``q`` ``(7,)`` [rad] (from the current reference).
+
+        Args:
+            q: Target [rad].
+            qd: Velocity at the target [rad/s] (default 0: stop there). With a non-zero velocity
+                (a streamed target moving on), the reference arrives moving and then, unless a new
+                target came meanwhile, stops smoothly and comes back to ``q``.
+            min_duration: The motion takes at least this long [s] (a streamed target re-set every
+                cycle with a horizon: the reference then moves with the stream instead of racing it).
+        """
         self._waypoints = []
-        self._set_target(q, np.zeros(self.n), 0.0)
+        v = np.zeros(self.n) if qd is None else np.clip(np.asarray(qd, dtype=float), -self.v_max, self.v_max)
+        self._set_target(q, v, min_duration)
         self.active = True
 
     def set_waypoints(self, waypoints: list[Waypoint]) -> None:
@@ -160,6 +170,8 @@ class ReferenceGenerator:
         if res == Result.Finished:
             if self._waypoints:
                 self._next_waypoint()
+            elif any(self._inp.target_velocity):
+                self._set_target(self.target, np.zeros(self.n), 0.0)  # arrived moving: stop, come back
             else:
                 self.active = False
                 self.qd = np.zeros(self.n)

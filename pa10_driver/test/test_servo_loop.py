@@ -128,3 +128,32 @@ def test_velocity_and_effort_modes_move_the_simulated_arm():
     s = loop.snapshot.state
     assert s.velocity[0] > 0.02
     np.testing.assert_allclose(s.effort[0], tau[0], rtol=1e-9)
+
+
+def test_position_stream_is_followed_without_stopping_at_each_sample():
+    loop, ctrl = sim_loop()
+    loop.step(DT, 0)
+    ctrl.request_mode(Mode.POSITION)
+    t = 0.0
+    loop.step(DT, int(t * 1e9))
+    q0 = loop.snapshot.state.position.copy()
+    amp, w = 0.3, 2 * np.pi * 0.5  # [rad], [rad/s]: a 0.5 Hz sine on S1 (peak 0.94 rad/s)
+    errs, speeds = [], []
+    for k in range(150):  # 1.5 s, one sample every 10 ms, stamped with its sample time
+        target = q0.copy()
+        target[0] += amp * np.sin(w * k * 0.01)
+        ctrl.command_position(ALL, target, now=t, stamp=1.0 + k * 0.01)
+        for _ in range(5):
+            t += DT
+            s = loop.step(DT, int(t * 1e9)).state
+            if k > 20:  # after the start transient
+                errs.append(s.position[0] - (q0[0] + amp * np.sin(w * t)))
+                speeds.append(s.velocity[0] - amp * w * np.cos(w * t))
+    assert np.max(np.abs(errs)) < 5e-3  # follows the stream with no sample lag (10 ms ~ 9 mrad)
+    assert np.max(np.abs(speeds)) < 0.1  # [rad/s] smooth: no stop-and-go at the samples
+    last = target[0]
+    for _ in range(500):  # the stream ends: stop (after the extrapolation horizon) and return to it
+        t += DT
+        s = loop.step(DT, int(t * 1e9)).state
+    assert abs(s.velocity[0]) < 1e-3
+    assert s.position[0] == pytest.approx(last, abs=0.06)

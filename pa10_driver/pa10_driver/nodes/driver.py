@@ -159,14 +159,14 @@ class DriverNode(Node):
             c.refuse(reason)
         self.get_logger().warning(f'command refused: {reason}', throttle_duration_sec=1.0)
 
-    def _store(self, fn, *args: Any) -> None:
+    def _store(self, fn, *args: Any, **kwargs: Any) -> None:
         try:
             with self.loop.locked() as c:
-                fn(c, *args)
+                fn(c, *args, **kwargs)
         except CommandRefused as exc:
             self.get_logger().warning(f'command refused: {exc}', throttle_duration_sec=1.0)
 
-    def _joint_command(self, msg: JointState, field: str, fn, timed: bool) -> None:
+    def _joint_command(self, msg: JointState, field: str, fn, timed: bool, **kwargs: Any) -> None:
         try:
             idx, vals = joint_field(msg, field, self.joint_names)
         except MessageError as exc:
@@ -179,12 +179,13 @@ class DriverNode(Node):
             self._reject(f'{field} command: no joints')
             return
         if timed:
-            self._store(fn, idx, vals, time.monotonic())
+            self._store(fn, idx, vals, time.monotonic(), **kwargs)
         else:
-            self._store(fn, idx, vals)
+            self._store(fn, idx, vals, **kwargs)
 
     def _on_position(self, msg: JointState) -> None:
-        self._joint_command(msg, 'position', Controller.command_position, timed=False)
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        self._joint_command(msg, 'position', Controller.command_position, timed=True, stamp=stamp)
 
     def _on_velocity(self, msg: JointState) -> None:
         self._joint_command(msg, 'velocity', Controller.command_velocity, timed=True)
