@@ -81,10 +81,12 @@ OMNI_BASE_FRAME = 'omni_base'
 
 # --- QoS ---------------------------------------------------------------------------------------
 
-#: State streams: reliable, keep last 10, volatile.
+#: State streams: reliable, keep last 100, volatile. The depth is a 200 ms buffer at 500 Hz: with
+#: depth 10 a recorder that stalled for ~20 ms on a loaded machine lost samples that the reliable
+#: publisher had already dropped from its history.
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=10,
+    depth=100,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
