@@ -294,7 +294,8 @@ def thesis_velocity(J: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_damping: float,
                  J_psi: np.ndarray | None = None, psi_rate: float = 0.0,
-                 arm_angle_damping: float = 1e-6) -> tuple[np.ndarray, float, float, float, float]:
+                 arm_angle_damping: float = 1e-6,
+                 null_part: np.ndarray | None = None) -> tuple[np.ndarray, float, float, float, float]:
     """Damped least squares with the arm angle in the null space (module doc, steps 3-4).
 
     Args:
@@ -304,6 +305,7 @@ def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_dam
         J_psi: ``(7,)`` arm-angle Jacobian, or ``None`` for the minimum-norm solution.
         psi_rate: Desired ψ̇ [rad/s].
         arm_angle_damping: λ_ψ² of the null-space coefficient.
+        null_part: ``(7,)`` array that receives the null-space (arm-angle) part of ``q̇``, if given.
 
     Returns:
         ``(q̇ (7,), σ_min, σ_max, λ², κ_v)``: κ_v is the condition number along the task direction,
@@ -334,6 +336,8 @@ def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_dam
     w = J_psi - Y[:, 1]
     m = float(J_psi @ w)
     c = (psi_rate - float(J_psi @ qd)) * m / (m * m + arm_angle_damping)
+    if null_part is not None:
+        null_part[:] = c * w
     return qd + c * w, s_min, s_max, lam2, kappa_v
 
 
@@ -667,8 +671,18 @@ class Servo:
             kappa = _condition(k.J)
             s_sing = 1.0
         else:
+            null = np.zeros(N_JOINTS)
             qd, s_min, s_max, lam2, kappa_v = dls_velocity(k.J, task, p.damping_threshold, p.max_damping,
-                                                        k.J_psi if use_psi else None, psi_des, p.arm_angle_damping)
+                                                        k.J_psi if use_psi else None, psi_des, p.arm_angle_damping,
+                                                        null)
+            if use_psi:
+                # The arm angle is the lower-priority task: where holding it would need more than a
+                # joint's speed limit, it yields (ψ drifts for a while) before the flange slows down.
+                alpha = self._null_yield(qd - null, null)
+                if alpha < 1.0:
+                    qd = qd - (1.0 - alpha) * null
+                    if code is ServoCode.OK:
+                        message = f'arm-angle hold limited to {alpha:.0%} by joint speed limits'
             kappa = s_max / max(s_min, 1e-300)
             s_sing = 1.0
             if kappa_v > p.singularity_lower and qd.any():
@@ -828,6 +842,22 @@ class Servo:
         if s <= 0.0:
             return s, ServoCode.HALT_FOR_SINGULARITY, f'halted at a singularity {what}'
         return s, ServoCode.DECELERATE_FOR_SINGULARITY, f'near a singularity {what}: decelerating'
+
+    def _null_yield(self, task: np.ndarray, null: np.ndarray) -> float:
+        """Largest α ∈ [0, 1] with |task + α null| within the velocity limits (where task alone is)."""
+        total = abs(task + null)
+        if (total <= self._v_max).all():
+            return 1.0
+        room_hi = self._v_max - task
+        room_lo = -self._v_max - task
+        alpha = 1.0
+        for i in np.flatnonzero(total > self._v_max).tolist():
+            b = float(null[i])
+            if abs(float(task[i])) >= self._v_max[i] or b == 0.0:
+                continue
+            bound = float(room_hi[i]) / b if b > 0.0 else float(room_lo[i]) / b
+            alpha = min(alpha, max(bound, 0.0))
+        return alpha
 
     def _limit_scale(self, q: np.ndarray, qd: np.ndarray) -> float:
         """Uniform scale (0..1) that keeps every joint within its slow-down profile (step 6).

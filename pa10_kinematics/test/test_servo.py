@@ -344,3 +344,19 @@ def test_invalid_parameters_are_refused():
         Servo(ServoParams(singularity_lower=40.0, singularity_hard=30.0), M)
     with pytest.raises(ValueError):
         Servo(ServoParams(mode='fast'), M)
+
+
+def test_arm_angle_hold_yields_to_joint_speed_limits_before_the_flange_slows():
+    s = Servo(model=M)
+    task = np.zeros(7)
+    task[0] = 0.5 * M.velocity_limits[0]
+    null = np.zeros(7)
+    null[0] = M.velocity_limits[0]  # task + null = 1.5 x the limit of S1
+    alpha = s._null_yield(task, null)
+    assert abs(alpha - 0.5) < 1e-12  # S1 exactly at its limit
+    assert s._null_yield(task, 0.1 * null) == 1.0
+    # dls_velocity reports the null-space part it added.
+    k = servo_kinematics(start_pose(), M)
+    part = np.zeros(7)
+    qd, *_ = dls_velocity(k.J, np.zeros(6), 0.02, 0.02, k.J_psi, 0.2, 0.0, part)
+    assert np.allclose(qd, part) and abs(k.J_psi @ part - 0.2) < 1e-9
