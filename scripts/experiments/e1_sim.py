@@ -9,6 +9,10 @@ the simulated arm by publishing one ``command/position`` sample every 10 ms to t
 executable (sim backend, POSITION mode), as the thesis did; the measured flange is the FK of
 ``joint_states``.
 
+The same playback also runs **lockstep** (the driver core stepped at exactly 2 ms, no ROS, no wall
+clock), which separates the method's error from the shared machine's stalls (a stalled servo loop
+lets the simulated arm run on with an old command; the real arm would brake after 3 cycles).
+
 Reported per ψ: (a) the FK(IK) error against the circle, (b) the measured flange's **path error**
 (distance of each measured flange point from the circle: radial in the plane and out of the plane;
 target ≤ 1 mm), its orientation error, the **time-aligned tracking error** (measured at time t against
@@ -109,6 +113,75 @@ def play(ros: RosHarness, joints, pub, t: np.ndarray, q: np.ndarray) -> tuple[np
     return ts, pos
 
 
+def play_lockstep(t: np.ndarray, q: np.ndarray, model) -> tuple[np.ndarray, np.ndarray]:
+    """The same playback without ROS and without a wall clock: the driver core (controller, servo
+    loop, sim backend) stepped at exactly 2 ms with one stamped sample every 5 cycles.
+
+    Returns measured ``(times since the first sample, positions)``.
+    """
+    from pa10_driver.controller import Controller, ControllerConfig, Mode
+    from pa10_driver.servo_loop import ServoLoop
+    from pa10_driver.sim import SimBackend
+
+    cycle = 0.002  # [s] the driver's cycle
+    per_sample = int(round(SAMPLE / cycle))
+    ctrl = Controller(model, ControllerConfig(cycle_period=cycle), enabled=True)
+    loop = ServoLoop(SimBackend(model, q[0], integration_dt=0.001), ctrl, cycle)
+    loop.open_for_test()
+    now = 0.0
+    ctrl.request_mode(Mode.POSITION)
+    loop.step(cycle, 0)
+    ts, pos = [], []
+    for k in range(len(t) + int(TAIL / SAMPLE)):
+        if k < len(t):
+            ctrl.command_position(np.arange(7), q[k], now=now, stamp=1.0 + t[k])
+        for _ in range(per_sample):
+            now += cycle
+            s = loop.step(cycle, int(round(now * 1e9)))
+            ts.append(now)
+            pos.append(s.state.position)
+    return np.array(ts), np.array(pos)
+
+
+def evaluate(psi_deg: float, t: np.ndarray, T: np.ndarray, q: np.ndarray, ts: np.ndarray, pos: np.ndarray,
+             model) -> tuple[dict, tuple]:
+    """Errors of one playback (see the module docstring) and the curves for the plots."""
+    ik_F = flange(q, model)
+    ik_err = np.linalg.norm(ik_F[:, :3, 3] - T[:, :3, 3], axis=1)
+    F = flange(pos, model)
+    p = F[:, :3, 3]
+    during = (ts >= 0) & (ts <= t[-1] + TAIL)
+    e_path = path_error(p[during])
+    e_rot = rotation_angle(F[during][:, :3, :3])
+    inside = (ts >= 0) & (ts <= t[-1])
+    idx = np.minimum((ts[inside] / SAMPLE).astype(int), len(t) - 1)
+    e_track = np.linalg.norm(p[inside] - T[idx, :3, 3], axis=1)
+    lags = np.arange(0.0, 0.1001, 0.002)  # [s] the lag that best explains the measured path
+    lag_rms = []
+    for lag in lags:
+        ph = 2 * np.pi * np.clip(ts[inside] - lag, 0, 10.0) / 10.0
+        ref = np.column_stack([np.full(ph.size, WORKSPACE_CENTRE[0]), RADIUS * np.cos(ph),
+                               WORKSPACE_CENTRE[2] + RADIUS * np.sin(ph)])
+        lag_rms.append(float(np.sqrt(np.mean(np.sum((p[inside] - ref) ** 2, axis=1)))))
+    best = int(np.argmin(lag_rms))
+    res = {
+        'psi_deg': psi_deg,
+        'ik_fk_max_mm': float(ik_err.max() * 1e3),
+        'ik_fk_rot_max_deg': float(np.degrees(rotation_angle(ik_F[:, :3, :3]).max())),
+        'largest_joint_step_rad': float(np.max(np.abs(np.diff(q, axis=0)))),
+        'path_max_mm': float(e_path.max() * 1e3), 'path_rms_mm': float(np.sqrt(np.mean(e_path ** 2)) * 1e3),
+        'orientation_max_deg': float(np.degrees(e_rot.max())),
+        'orientation_rms_deg': float(np.degrees(np.sqrt(np.mean(e_rot ** 2)))),
+        'tracking_max_mm': float(e_track.max() * 1e3),
+        'tracking_rms_mm': float(np.sqrt(np.mean(e_track ** 2)) * 1e3),
+        'lag_ms': float(lags[best] * 1e3), 'tracking_rms_at_lag_mm': lag_rms[best] * 1e3,
+        'final_error_mm': float(np.linalg.norm(p[-1] - T[-1, :3, 3]) * 1e3),
+        'samples_measured': int(during.sum()),
+        'target_path_max_mm': 1.0,
+    }
+    return res, (psi_deg, ts[during], p[during], e_path, T)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run E1 on the simulated arm and print the summary table."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
@@ -130,50 +203,19 @@ def main(argv: list[str] | None = None) -> int:
         for psi_deg in args.psi_deg:
             psi = math.radians(psi_deg)
             t, T, q = joint_trajectory(psi, model)
-            ik_err = np.linalg.norm(flange(q, model)[:, :3, 3] - T[:, :3, 3], axis=1)
-            ik_rot = rotation_angle(flange(q, model)[:, :3, :3])
-            step = float(np.max(np.abs(np.diff(q, axis=0))))
             c0 = states.last.missed_cycles if states.last is not None else 0
             ts, pos = play(ros, joints, pub, t, q)
-            F = flange(pos, model)
-            p = F[:, :3, 3]
-            during = (ts >= 0) & (ts <= t[-1] + TAIL)
-            e_path = path_error(p[during])
-            e_rot = rotation_angle(F[during][:, :3, :3])
-            # time-aligned tracking error (commanded sample held for 10 ms), and the lag that best
-            # explains the measured path (grid search over 0..100 ms)
-            inside = (ts >= 0) & (ts <= t[-1])
-            idx = np.minimum((ts[inside] / SAMPLE).astype(int), len(t) - 1)
-            e_track = np.linalg.norm(p[inside] - T[idx, :3, 3], axis=1)
-            lags = np.arange(0.0, 0.1001, 0.002)
-            lag_rms = []
-            for lag in lags:
-                ph = 2 * np.pi * np.clip(ts[inside] - lag, 0, 10.0) / 10.0
-                ref = np.column_stack([np.full(ph.size, WORKSPACE_CENTRE[0]), RADIUS * np.cos(ph),
-                                       WORKSPACE_CENTRE[2] + RADIUS * np.sin(ph)])
-                lag_rms.append(float(np.sqrt(np.mean(np.sum((p[inside] - ref) ** 2, axis=1)))))
-            best = int(np.argmin(lag_rms))
+            res, curve = evaluate(psi_deg, t, T, q, ts, pos, model)
             s = states.last
-            res = {
-                'psi_deg': psi_deg,
-                'ik_fk_max_mm': float(ik_err.max() * 1e3), 'ik_fk_rot_max_deg': float(np.degrees(ik_rot.max())),
-                'largest_joint_step_rad': step,
-                'path_max_mm': float(e_path.max() * 1e3), 'path_rms_mm': float(np.sqrt(np.mean(e_path ** 2)) * 1e3),
-                'orientation_max_deg': float(np.degrees(e_rot.max())),
-                'orientation_rms_deg': float(np.degrees(np.sqrt(np.mean(e_rot ** 2)))),
-                'tracking_max_mm': float(e_track.max() * 1e3),
-                'tracking_rms_mm': float(np.sqrt(np.mean(e_track ** 2)) * 1e3),
-                'lag_ms': float(lags[best] * 1e3), 'tracking_rms_at_lag_mm': lag_rms[best] * 1e3,
-                'final_error_mm': float(np.linalg.norm(p[-1] - T[-1, :3, 3]) * 1e3),
-                'samples_measured': int(during.sum()),
-                'driver_missed_cycles_during_run': int(s.missed_cycles - c0),
-                'driver_max_consecutive_missed': int(s.max_consecutive_missed),
-                'target_path_max_mm': 1.0,
-            }
+            res['driver_missed_cycles_during_run'] = int(s.missed_cycles - c0)
+            res['driver_max_consecutive_missed'] = int(s.max_consecutive_missed)
+            lts, lpos = play_lockstep(t, q, model)
+            lres, _ = evaluate(psi_deg, t, T, q, lts, lpos, model)
+            res['lockstep'] = {k: v for k, v in lres.items() if k.startswith(('path', 'orientation', 'tracking', 'lag'))}
             results.append(res)
-            curves.append((psi_deg, ts[during], p[during], e_path, T))
+            curves.append(curve)
             np.savetxt(os.path.join(OUT, f'e1_sim_psi{psi_deg:g}.csv'),
-                       np.column_stack([ts, pos, p]), delimiter=',',
+                       np.column_stack([ts, pos, flange(pos, model)[:, :3, 3]]), delimiter=',',
                        header='t_s,' + ','.join(model.joint_names) + ',x_m,y_m,z_m', comments='')
     with open(os.path.join(OUT, 'summary.json'), 'w', encoding='utf-8') as f:
         json.dump({'radius_m': RADIUS, 'sample_s': SAMPLE, 'results': results}, f, indent=2)
@@ -206,12 +248,13 @@ def main(argv: list[str] | None = None) -> int:
 
     print('\nE1 on the simulated arm (driver, position interface, one sample per 10 ms)')
     print('  psi[deg]  FK(IK) max mm  path max mm  path rms mm  orient max deg  track rms mm  lag ms  '
-          'rms@lag mm  max joint step rad  missed cycles')
+          'max joint step rad  missed cycles | lockstep: path max mm  rms mm  orient max deg')
     for r in results:
+        lk = r['lockstep']
         print(f'  {r["psi_deg"]:8g}  {r["ik_fk_max_mm"]:13.2e}  {r["path_max_mm"]:11.3f}  {r["path_rms_mm"]:11.3f}  '
               f'{r["orientation_max_deg"]:14.3f}  {r["tracking_rms_mm"]:12.3f}  {r["lag_ms"]:6.0f}  '
-              f'{r["tracking_rms_at_lag_mm"]:10.3f}  {r["largest_joint_step_rad"]:18.4f}  '
-              f'{r["driver_missed_cycles_during_run"]:13d}')
+              f'{r["largest_joint_step_rad"]:18.4f}  {r["driver_missed_cycles_during_run"]:13d} | '
+              f'{lk["path_max_mm"]:20.3f}  {lk["path_rms_mm"]:6.3f}  {lk["orientation_max_deg"]:14.3f}')
     print(f'\nwritten {OUT}/summary.json, {FIG}/e1_sim_paths.png, {FIG}/e1_sim_errors.png')
     return 0
 
