@@ -9,35 +9,46 @@ Per cycle, in ``normal`` mode:
 
 1. **Kinematics at the commanded state** (integrate from the commanded state, not the noisy
    measurement): flange pose, Jacobian ``J`` (6×7), arm angle ψ and ``J_ψ = ∂ψ/∂q`` (1×7) from one
-   pass over the DH chain (:mod:`pa10_kinematics.servo_kinematics`). The measured state only
-   initialises the commanded state and resynchronises it when they part by more than
-   ``resync_tolerance``.
-2. **Anti-drift**: a Cartesian motion keeps a reference pose, the pose at the start of the motion
-   integrated with the (scaled) commanded twist. The task twist is the command plus
-   ``position_gain · e_p`` and ``orientation_gain · e_o`` (pose error against the reference), so a
-   pure rotation does not move the flange point and a stop holds exactly.
+   pass over the DH chain (:mod:`pa10_kinematics.servo_kinematics`). The measured state initialises
+   the commanded state, resynchronises it when they part by more than ``resync_tolerance``, and
+   feeds a joint-space tracking term (``tracking_gain``) computed against the commanded state *at the
+   measurement's stamp*, so the driver's arm follows the commanded state whatever the timing of the
+   command stream.
+2. **Anti-drift**: a Cartesian motion keeps two poses, both starting at the pose where the motion
+   started: the *commanded path* (integrated from the raw twists) and the *reference* (integrated
+   from the twist after a jerk-limited ruckig ramp, ``cartesian_*`` limits, whose target is the
+   command plus ``path_catch_up_gain`` × (path − reference)). The task twist is the ramped twist
+   plus ``position_gain · e_p`` and ``orientation_gain · e_o``, the pose error of the commanded state
+   against the reference. A start lags smoothly and catches up along the path, a stop ends exactly
+   on the commanded end point and holds it, a pure rotation does not move the flange point.
 3. **Damped least squares** through one eigendecomposition ``J Jᵀ = V Λ Vᵀ``:
    ``q̇₁ = Jᵀ (J Jᵀ + λ² I)⁻¹ v``, with ``λ² = λ_max² (1 − (σ_min/ε)²)`` below ``σ_min < ε`` and 0
    elsewhere (Maciejewski & Klein 1988, Chiaverini 1997): exact pseudo-inverse away from
    singularities, bounded joint speeds near them.
 4. **Arm angle in the null space**: ``q̇ = q̇₁ + c w`` with ``w = (I − J⁺J) J_ψᵀ`` and
    ``c = (ψ̇_d − J_ψ q̇₁) / (J_ψ w)``, where ``ψ̇_d = ψ̇_cmd + arm_angle_gain · (ψ_ref − ψ)``; ψ_ref is
-   ψ at the start of the motion, advanced by a commanded arm-angle rate. ``w`` is the self-motion
-   direction (the 7-joint arm has a one-dimensional null space), so the flange is not disturbed.
+   ψ at the start of the motion, advanced by a commanded (jerk-limited) arm-angle rate. ``w`` is the
+   self-motion direction (the 7-joint arm has a one-dimensional null space), so the flange is not
+   disturbed. The hold is the lower-priority task: where it would need more than a joint's speed
+   limit it yields first (ψ drifts for a while) before the flange is slowed.
 5. **Singularity deceleration** from the condition number of ``J`` *along the commanded motion*,
    ``κ_v = σ_max |J⁺ v| / |v|`` (it equals ``κ = σ_max / σ_min`` for a motion along the weakest
    direction, and is smaller for motions that do not excite it; MoveIt Servo uses κ itself and so
-   locks up also for motions parallel to a singular boundary): scale 1
-   below ``singularity_lower``, linear down to 0 at ``singularity_hard`` when approaching; when the
-   command leads away from the singularity (``κ`` at a probe state ahead along the motion is
-   smaller), both thresholds are multiplied by ``leaving_singularity_multiplier`` (faster exit).
+   locks up also for motions parallel to a singular boundary): scale 1 below ``singularity_lower``,
+   linear down to 0 at ``singularity_hard`` when approaching; when the command leads away from the
+   singularity (``κ`` at a probe state ahead along the motion is smaller), both thresholds are
+   multiplied by ``leaving_singularity_multiplier`` (faster exit). While decelerated or damped the
+   reference follows the arm, so no error builds up that would later push into the singularity.
 6. **Joint limits**: within ``joint_limit_slowdown`` of the stop point (``joint_limit_margins`` inside
-   each limit) a joint may approach only at a speed that falls linearly to zero, and never faster
-   than it can brake (``√(2 a d)``); the whole joint velocity is scaled uniformly, so the Cartesian
-   direction is kept. Then velocity limits (``velocity_limit_scale`` × model limits), also uniform.
-7. **Jerk-limited smoothing** with ruckig (state-to-state velocity interface, per-joint velocity,
-   acceleration and jerk limits from the model). The ruckig state is the commanded joint state; its
-   next position is integrated, so a stop decelerates smoothly and ends exactly at rest.
+   each limit) a joint may approach only at a speed that falls linearly to zero, never faster than it
+   can brake, and near the stop point exponentially; the whole joint velocity is scaled uniformly,
+   so the Cartesian direction is kept. Then velocity limits (``velocity_limit_scale`` × model limits),
+   also uniform.
+7. **Jerk-limited smoothing of the joint command** with ruckig (state-to-state velocity interface,
+   per-joint velocity, acceleration and jerk limits from the model): a target velocity that the
+   joint state can reach within its acceleration and jerk limits in one cycle is taken as it is
+   (the Cartesian ramp keeps smooth commands there); otherwise (joint jogs, stops of a jog, pauses,
+   resynchronisation, limits) ruckig brings the commanded joint state to it.
 
 ``thesis`` mode is the thesis's open-loop ``q̇ = Jᵀ (J Jᵀ)⁻¹ v``, at the measured state when one is
 given, integrated without smoothing, limits or feedback: the comparison baseline of experiment E3.

@@ -22,8 +22,9 @@ Figures per run, from the measured joint states (the simulated arm): max and RMS
 the path's end point after settling), orientation drift [deg] (largest angle from the start
 orientation), arm-angle drift [deg] (largest |ψ − ψ0|), peak joint speed as a fraction of its limit.
 
-Writes ``out/experiments/e3/e3_servo.json`` and ``.csv``, ``docs/figures/e3_path_error.png`` and
-``docs/figures/e3_arm_angle.png``; prints a summary table.
+Writes ``out/experiments/e3/e3_servo_<transport>.json`` and ``.csv``,
+``docs/figures/e3_path_error_<transport>.png`` and ``docs/figures/e3_arm_angle_<transport>.png``;
+prints a summary table.
 
 Usage: ``scripts/with_env.sh python scripts/experiments/e3_servo.py [--transport ros|physics]``.
 """
@@ -105,7 +106,8 @@ def start_configuration(traj: str, psi: float, model) -> np.ndarray:
 
 # --- transports ------------------------------------------------------------------------------------
 
-def run_physics(traj: str, psi: float, mode: str, settle: float, model, **overrides) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def run_physics(traj: str, psi: float, mode: str, settle: float, model,
+                **overrides) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ROS-free closed loop; returns ``(t, q, qd)`` of the measured arm."""
     from pa10_driver.backend import AxisCommand, AxisMode
     from pa10_driver.sim import ArmPhysics
@@ -225,21 +227,22 @@ def figures(traj: str, psi: float, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
     }
 
 
-def plot(results: list[dict]) -> None:
+def plot(results: list[dict], transport: str) -> None:
     import matplotlib
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
     os.makedirs(FIG, exist_ok=True)
-    for key, ylabel, name, scale in (('_err', 'path error [mm]', 'e3_path_error.png', 1e3),
-                                     ('_dpsi', '|ψ − ψ0| [deg]', 'e3_arm_angle.png', 1.0)):
+    for key, ylabel, name, scale in (('_err', 'path error [mm]', f'e3_path_error_{transport}.png', 1e3),
+                                     ('_dpsi', '|ψ − ψ0| [deg]', f'e3_arm_angle_{transport}.png', 1.0)):
         fig, axes = plt.subplots(2, 4, figsize=(12, 5.2), sharex=True)
         for r in results:
             row = 0 if r['mode'] == 'thesis' else 1
             col = TRAJECTORIES.index(r['trajectory'])
             tt = r['_t'] if key == '_err' else r['_psi_t']
-            axes[row, col].plot(tt, scale * r[key], lw=0.8, label=f'ψ = {math.degrees(r["psi"]):.0f}°')
+            axes[row, col].plot(tt, np.maximum(scale * r[key], 1e-6), lw=0.8,
+                                label=f'ψ = {math.degrees(r["psi"]):.0f}°')
         for col, tr in enumerate(TRAJECTORIES):
             axes[0, col].set_title(f'{tr} thesis')
             axes[1, col].set_title(f'{tr} normal')
@@ -249,7 +252,7 @@ def plot(results: list[dict]) -> None:
             for col in range(4):
                 axes[row, col].set_yscale('log')
                 axes[row, col].grid(True, lw=0.3)
-        axes[0, 0].legend(fontsize=7)
+        axes[0, TRAJECTORIES.index(results[0]['trajectory'])].legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(os.path.join(FIG, name), dpi=70)
         plt.close(fig)
@@ -279,13 +282,13 @@ def main(argv: list[str] | None = None) -> int:
                       f'speed {r["peak_joint_speed_fraction"]:5.2f} ({time.monotonic() - t0:.1f} s)', flush=True)
     os.makedirs(OUT, exist_ok=True)
     clean = [{k: v for k, v in r.items() if not k.startswith('_')} for r in results]
-    with open(os.path.join(OUT, 'e3_servo.json'), 'w', encoding='utf-8') as f:
+    with open(os.path.join(OUT, f'e3_servo_{args.transport}.json'), 'w', encoding='utf-8') as f:
         json.dump({'transport': args.transport, 'duration_s': DURATION, 'rate_hz': RATE, 'runs': clean}, f, indent=1)
-    with open(os.path.join(OUT, 'e3_servo.csv'), 'w', newline='', encoding='utf-8') as f:
+    with open(os.path.join(OUT, f'e3_servo_{args.transport}.csv'), 'w', newline='', encoding='utf-8') as f:
         w = csv.DictWriter(f, fieldnames=list(clean[0]))
         w.writeheader()
         w.writerows(clean)
-    plot(results)
+    plot(results, args.transport)
     print('\n| path | ψ [deg] | mode | path err max [mm] | RMS [mm] | final [mm] | orient. drift [deg] | '
           'ψ drift [deg] | peak speed / limit |')
     print('|---|---|---|---|---|---|---|---|---|')
