@@ -184,8 +184,10 @@ class Reference:
         self._times = (t + self.start).tolist()
         self.end = self._times[-1]
         if qd is None:
+            # positions only: central-difference velocities, at rest at both ends
             qd = np.gradient(q, t, axis=0) if n > 1 else np.zeros_like(q)
-            qd[0] = qd[-1] = 0.0 if n > 1 else qd[0]
+            qd[0] = 0.0
+            qd[-1] = 0.0
         qd = np.asarray(qd, dtype=float)
         self.qd = qd
         self.qdd = None if qdd is None else np.asarray(qdd, dtype=float)

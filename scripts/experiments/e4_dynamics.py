@@ -15,7 +15,8 @@ q = [0, π/4, 0, π/2, 0, π/4, 0] (``bent``). The script computes and reports:
    controller against an RK4 plant, torque held over each 2 ms cycle, no joint limits); the
    ``computed_torque`` node (a process, over DDS) against the lock-step simulated arm
    (:mod:`pa10_dynamics.nodes.lockstep_arm`, deterministic whatever the machine load); and the node
-   with the ``pa10_driver`` sim backend in real time (figures depend on the load of the machine).
+   with the ``pa10_driver`` sim backend in real time (figures depend on the load of the machine; with
+   the node's default timeouts a stall longer than 0.1 s ends a run in the safe hold, reported).
    The ``bent`` profile leaves the S2 (±91°) and E1 (±137°) position limits, and the node refuses
    references outside them (as the driver would stop at them), so through the node only ``home``
    is tracked.
@@ -208,6 +209,7 @@ def tracking_lockstep(rate: float, settle: float = 0.5) -> dict:
 
 def tracking_driver(rate: float, settle: float = 0.5) -> dict:
     """Track the ``home`` E4 profile in real time: driver (sim) + computed_torque node as processes."""
+    from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory
 
@@ -225,10 +227,12 @@ def tracking_driver(rate: float, settle: float = 0.5) -> dict:
         with RosHarness() as ros:
             js = ros.collect(names.JOINT_STATES, JointState)
             cmds = ros.collect(names.COMMAND_EFFORT, JointState, qos=names.COMMAND_QOS)
-            ros.run('pa10_driver', 'driver', parameters={'initial_positions': q0.tolist(), 'command_timeout': 2.0})
+            status = ros.collect(names.COMPUTED_TORQUE_STATUS, DiagnosticStatus, keep=3)
+            # default timeouts: a stall longer than state_timeout (0.1 s) ends the run in a fault hold
+            ros.run('pa10_driver', 'driver', parameters={'initial_positions': q0.tolist()},
+                    expect_failure=True)  # its exit code at teardown is not part of E4
             ros.run('pa10_dynamics', 'computed_torque', parameters={
-                'mass_factor': f, 'natural_frequency': [OMEGA_REALTIME] * 7, 'damping_ratio': [ZETA] * 7,
-                'state_timeout': 2.0})
+                'mass_factor': f, 'natural_frequency': [OMEGA_REALTIME] * 7, 'damping_ratio': [ZETA] * 7})
             js.wait_for_count(20, 30.0)
             ros.wait_for_publishers(names.COMMAND_EFFORT, 1, 30.0)
             res = ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.EFFORT), 20.0)
@@ -242,6 +246,7 @@ def tracking_driver(rate: float, settle: float = 0.5) -> dict:
             js.wait_for(lambda m: bool(m) and time_to_sec(m[-1].header.stamp) > end, 60.0, 'the end of the run')
             msgs = js.snapshot()
             cm = cmds.snapshot()
+            st = {kv.key: kv.value for kv in status.last.values} if status.last is not None else {}
             offset = time.time() - time.monotonic()
             latency = np.array(cmds.receive_times[:len(cm)]) + offset - np.array([time_to_sec(m.header.stamp)
                                                                                    for m in cm])
@@ -255,6 +260,7 @@ def tracking_driver(rate: float, settle: float = 0.5) -> dict:
             'rms_error_rad': np.sqrt(np.mean(err**2, axis=0)).tolist(), 't': t, 'error': err,
             'state_rate_hz': float(t.size / (tr.duration + settle)),
             'largest_state_gap_ms': float(gaps.max() * 1e3) if gaps.size else float('nan'),
+            'fault_holds': int(st.get('fault_holds', -1)), 'stale_events': int(st.get('stale_events', -1)),
             'latency_median_ms': float(np.median(latency) * 1e3),
             'latency_p99_ms': float(np.percentile(latency, 99) * 1e3),
         }
@@ -321,8 +327,9 @@ def plot_tracking(res: dict, path: str, title: str) -> None:
         ax = axes[i][configs.index(r['config'])]
         for j in range(7):
             ax.plot(r['t'], r['error'][:, j] * 1e3, lw=0.9, label=LABELS[j])
+        holds = f', {r["fault_holds"]} fault hold(s): run aborted' if r.get('fault_holds', 0) > 0 else ''
         ax.set_title(f'{r["config"]}, controller masses x{r["mass_factor"]:g}: max '
-                     f'{max(r["max_error_rad"]) * 1e3:.3g} mrad', fontsize=9)
+                     f'{max(r["max_error_rad"]) * 1e3:.3g} mrad{holds}', fontsize=9)
         ax.set_ylabel('q_d − q [mrad]', fontsize=8)
         ax.tick_params(labelsize=7)
         ax.grid(alpha=0.3)
@@ -415,7 +422,8 @@ def main(argv: list[str] | None = None) -> int:
         for k, r in res.items():
             mx = ' '.join(f'{v * 1e3:6.3f}' for v in r['max_error_rad'])
             rms = ' '.join(f'{v * 1e3:6.3f}' for v in r['rms_error_rad'])
-            extra = (f'  (state rate {r["state_rate_hz"]:.0f} Hz, largest gap {r["largest_state_gap_ms"]:.1f} ms, '
+            extra = (f'  (fault holds {r["fault_holds"]}, state rate {r["state_rate_hz"]:.0f} Hz, '
+                     f'largest gap {r["largest_state_gap_ms"]:.1f} ms, '
                      f'latency median {r["latency_median_ms"]:.2f} ms, p99 {r["latency_p99_ms"]:.1f} ms)'
                      if 'latency_median_ms' in r else '')
             print(f'{k:16s} max [{mx}]  rms [{rms}]{extra}')

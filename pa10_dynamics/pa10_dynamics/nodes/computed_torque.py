@@ -489,6 +489,11 @@ def main(args: list[str] | None = None) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # Ctrl-C shuts the context down; if that lands between the executor's check and its next wait
+        # set, rclpy raises RCLError instead of ExternalShutdownException. Only then is it a normal stop.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
