@@ -383,7 +383,7 @@ class Controller:
             self._vel_out = safety.ramp_towards(self._vel_out, self._vel_target, self.a_max, dt)
             v = self._vel_out
         else:
-            ref = self._follow_stream(now, dt) if self.mode == Mode.POSITION and self._pos_follow else None
+            ref = self._follow_stream(now) if self.mode == Mode.POSITION and self._pos_follow else None
             q_ref, qd_ref = ref if ref is not None else self.gen.step(dt)
             v = qd_ref + cfg.position_gain * (q_ref - q)
             if self.mode == Mode.EFFORT and not self._holding:
@@ -401,14 +401,14 @@ class Controller:
         return AxisCommand(mode=mode_arr, value=value, servo_on=np.ones(N_AXES, dtype=bool),
                            brake_on=np.zeros(N_AXES, dtype=bool))
 
-    def _follow_stream(self, now: float, dt: float) -> tuple[np.ndarray, np.ndarray] | None:
+    def _follow_stream(self, now: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Reference of a position stream: the latest target extrapolated with the stream velocity.
 
         ``q_ref = q_k + v_k (now − t_k)``, ``q̇_ref = v_k`` for at most
         :data:`STREAM_HORIZON_INTERVALS` stream intervals (and at most ``command_timeout``) after the
-        sample; then the stream has ended and the jerk-limited
-        generator stops the arm where the extrapolation got to. The generator's state is kept equal to the stream reference, so that the stop (or a
-        later single target) starts smoothly from it.
+        sample; then the stream has ended and the jerk-limited generator stops the arm where the
+        extrapolation got to. The generator's state is kept equal to the stream reference, so that
+        the stop (or a later single target) starts smoothly from it.
 
         Returns:
             ``(q_ref, qd_ref)``, or ``None`` when the generator takes over.

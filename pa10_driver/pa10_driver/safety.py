@@ -30,7 +30,8 @@ def clamp_positions(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, margin:
     return out, bool(np.any(out != q))
 
 
-def limit_zone_scale(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+def limit_zone_scale(q: np.ndarray, q_min: np.ndarray, q_max: np.ndarray,
+                     margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Largest allowed speed fraction towards the upper and the lower position limit.
 
     Inside the margin zone the fraction falls linearly from 1 (at ``margin`` from the limit) to 0

@@ -32,7 +32,6 @@ import json
 import math
 import os
 import sys
-import threading
 import time
 
 import matplotlib
@@ -211,7 +210,8 @@ def main(argv: list[str] | None = None) -> int:
             res['driver_max_consecutive_missed'] = int(s.max_consecutive_missed)
             lts, lpos = play_lockstep(t, q, model)
             lres, _ = evaluate(psi_deg, t, T, q, lts, lpos, model)
-            res['lockstep'] = {k: v for k, v in lres.items() if k.startswith(('path', 'orientation', 'tracking', 'lag'))}
+            keep = ('path', 'orientation', 'tracking', 'lag')
+            res['lockstep'] = {k: v for k, v in lres.items() if k.startswith(keep)}
             results.append(res)
             curves.append(curve)
             np.savetxt(os.path.join(OUT, f'e1_sim_psi{psi_deg:g}.csv'),
