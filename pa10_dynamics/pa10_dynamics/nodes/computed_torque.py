@@ -22,7 +22,9 @@ Control loop. Callbacks only parse and store the newest state and reference; the
 dedicated thread with absolute deadlines by default, or an executor timer) feeds them to the
 ROS-free :class:`pa10_dynamics.control.ComputedTorqueController`, publishes its torque and keeps
 statistics. The thread is the default: with joint_states arriving at 500 Hz on the same executor, a
-timer's period jitter was larger (see ``bench/bench_dynamics.py``).
+timer fell further behind (``bench/bench_dynamics.py`` against the sim driver, 6 s each, on the
+shared, loaded 2-core machine: thread 442 commands/s, latency median 2.2 ms, period p99 8.8 ms;
+timer 208 commands/s, latency median 14.5 ms, period p99 16.4 ms).
 
 Safe hold. A stale ``joint_states`` stream (nothing valid for ``state_timeout``) or an invalid
 message (NaN, wrong size, unknown names) drops the reference and commands PD plus gravity about the
