@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
 from pa10_msgs_py.testing import RosHarness
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
@@ -218,6 +219,11 @@ def test_joint_states_rate_names_and_late_robot_description():
         stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in got]
         measured = (len(stamps) - 1) / (stamps[-1] - stamps[0])
         assert abs(measured - rate) <= 0.1 * rate, f'joint_states at {measured:.1f} Hz, set {rate} Hz'
+        # /diagnostics at ~1 Hz with the servo-loop figures
+        diag = ros.collect(names.DIAGNOSTICS, DiagnosticArray)
+        d_msg = diag.wait_for_message(lambda m: any(st.name == 'pa10_driver: arm' for st in m.status), WAIT)
+        keys = {kv.key for kv in d_msg.status[0].values}
+        assert {'missed_cycles', 'period_p99_ms', 'commands_rejected'} <= keys
         # a late transient-local subscriber still gets the URDF
         desc = ros.collect(names.ROBOT_DESCRIPTION, String, qos=names.LATCHED_QOS)
         text = desc.wait_for_count(1, WAIT)[0].data

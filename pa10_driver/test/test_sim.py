@@ -99,9 +99,9 @@ def test_torque_command_is_saturated():
 
 
 def test_joint_limits_are_hard_stops_with_flags():
-    q0 = MODEL.ready_pose.copy()
+    q0 = MODEL.q_max - 0.1  # [rad] close to every upper limit
     p = ArmPhysics(MODEL, q0)
-    s = run(p, free_speed(MODEL.velocity_limits), 6.0)
+    s = run(p, free_speed(MODEL.velocity_limits), 0.5)
     assert np.all(s.position <= MODEL.q_max)
     np.testing.assert_allclose(s.position, MODEL.q_max, atol=1e-9)
     assert s.at_limit.all()
@@ -121,16 +121,16 @@ def test_mixed_locked_and_free_axes():
 
 def test_viscous_friction_gives_terminal_speed_tau_over_b():
     # Only S1 free (vertical axis: no gravity torque); constant torque against viscous friction b
-    # reaches the terminal speed tau / b (time constant I/b < 0.8 s for I <= 3.7 kg m^2, b = 5).
-    b = 5.0  # [N m s/rad]
+    # reaches the terminal speed tau / b (time constant I/b < 0.19 s for I <= 3.7 kg m^2, b = 20).
+    b = 20.0  # [N m s/rad]
     p = ArmPhysics(MODEL, MODEL.ready_pose, viscous_friction=np.full(7, b))
     c = torque(np.zeros(7))
     c.value[0] = 1.0  # [N m]
     c.brake_on[1:] = True
-    s = run(p, c, 8.0)
+    s = run(p, c, 1.5)
     assert s.velocity[0] == pytest.approx(1.0 / b, rel=0.01)
     p0 = ArmPhysics(MODEL, MODEL.ready_pose)
-    assert run(p0, c, 1.0).velocity[0] > s.velocity[0]  # without friction it keeps accelerating
+    assert run(p0, c, 0.2).velocity[0] > s.velocity[0]  # without friction it keeps accelerating
 
 
 def test_fresh_start_is_deterministic_and_noise_follows_the_seed():
