@@ -16,8 +16,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from trajectory_msgs.msg import JointTrajectory
 
 from pa10_dynamics.control import Reference
-from pa10_dynamics.trajectories import point_to_point
 from pa10_dynamics.nodes.lockstep_arm import LockstepArm
+from pa10_dynamics.trajectories import point_to_point
 from pa10_kinematics import load_model
 from pa10_msgs_py import names
 from pa10_msgs_py.conversions import ns_to_time
