@@ -205,7 +205,8 @@ def test_joint_states_rate_names_and_late_robot_description():
     with RosHarness() as ros:
         # one lean subscriber in this process (no other traffic), so the count measures the driver
         states = ros.collect(names.JOINT_STATES, JointState)
-        proc = ros.run('pa10_driver', 'driver', parameters={'state_rate': rate})
+        # SCHED_FIFO for the loop thread where permitted (the CI machine is shared; refused = normal)
+        proc = ros.run('pa10_driver', 'driver', parameters={'state_rate': rate, 'realtime_priority': 50})
         msg = states.wait_for_count(10, WAIT)[-1]
         assert list(msg.name) == list(MODEL.joint_names)
         assert len(msg.position) == len(msg.velocity) == len(msg.effort) == 7

@@ -21,6 +21,7 @@ import contextlib
 import dataclasses
 import gc
 import math
+import os
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -97,6 +98,9 @@ class ServoLoop:
         #: After a stall of up to this many periods the loop runs the missed deadlines back to back
         #: (keeping the average rate); after a longer one it restarts the schedule from now.
         self.max_catch_up = 5
+        #: SCHED_FIFO priority of the loop thread (1..99; 0 = normal scheduling). Needs CAP_SYS_NICE.
+        self.realtime_priority = 0
+        self.realtime = False
         if not (period > 0 and math.isfinite(period)):
             raise ValueError(f'period must be > 0, got {period!r}')
         self.backend = backend
@@ -161,6 +165,12 @@ class ServoLoop:
 
     # ------------------------------------------------------------------------------- the loop
     def _run_loop(self) -> None:
+        if self.realtime_priority > 0:
+            try:  # Linux: pid 0 is the calling thread
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.realtime_priority))
+                self.realtime = True
+            except (AttributeError, OSError) as exc:  # not permitted (no CAP_SYS_NICE) or not Linux
+                self.error = f'SCHED_FIFO {self.realtime_priority} refused: {exc}'
         period_ns = self._period_ns
         next_deadline = time.monotonic_ns()
         last = next_deadline

@@ -66,6 +66,8 @@ SCHEMA: tuple[Param, ...] = (
     Param('start_enabled', True, 'release the brakes at start (servo power on)', read_only=True),
     Param('publish_in_loop', True, 'publish joint_states from the servo-loop thread (else the executor '
           'publishes each snapshot on a guard condition the loop triggers)', read_only=True),
+    Param('realtime_priority', 0, 'SCHED_FIFO priority of the servo-loop thread (0: normal scheduling; '
+          'needs CAP_SYS_NICE, refused otherwise with a warning)', '', (0, 99), read_only=True),
     Param('freeze_gc', True, 'gc.freeze() start-up objects before the servo loop starts', read_only=True),
     # --- sim backend ---------------------------------------------------------------------------
     Param('sim.integration_dt', 0.001, 'largest physics substep (>= 1 kHz)', 's', (1e-5, 1e-3), read_only=True),
@@ -128,14 +130,16 @@ class DriverNode(Node):
         self._js = JointState()
         self._js.name = list(self.joint_names)
         self._last_cycle = -1
-        # joint_states: the loop triggers a guard condition every k-th cycle and the executor
-        # publishes that snapshot (no timer beating against the loop, each state published once).
+        # joint_states: at most one per cycle, on the loop's time schedule, published from the loop
+        # thread (or, with publish_in_loop false, by the executor on a guard condition the loop
+        # triggers); no timer beating against the loop, each state published once.
         self.loop.notify_period = 1.0 / self.cfg['state_rate']
         if self.cfg['publish_in_loop']:
             self.loop.on_snapshot = self._publish_joint_states
         else:
             self._js_guard = self.create_guard_condition(self._publish_joint_states)
             self.loop.on_snapshot = self._js_guard.trigger
+        self.loop.realtime_priority = self.cfg['realtime_priority']
         self.loop.start()
         self.create_timer(1.0 / self.cfg['driver_state_rate'], self._publish_driver_state)
         self.create_timer(1.0 / self.cfg['diagnostics_rate'], self._publish_diagnostics)
@@ -310,6 +314,7 @@ class DriverNode(Node):
             'period_max_ms': f'{ds.period_max * 1e3:.3f}', 'compute_mean_ms': f'{ds.compute_mean * 1e3:.3f}',
             'commands_accepted': ds.commands_accepted, 'commands_rejected': ds.commands_rejected,
             'commands_wrong_mode': ds.commands_wrong_mode, 'command_timeouts': ds.command_timeouts,
+            'realtime_scheduling': self.loop.realtime, 'loop_error': self.loop.error,
         }
         st.values = [KeyValue(key=k, value=str(v)) for k, v in kv.items()]
         arr = DiagnosticArray(status=[st])
