@@ -69,6 +69,7 @@ from pa10_msgs_py.conversions import (
     finite_vector,
     joint_indices,
     joint_state_arrays,
+    time_to_ns,
     time_to_sec,
 )
 from pa10_msgs_py.params import Param, declare, values
@@ -230,6 +231,7 @@ class ComputedTorqueNode(Node):
         self._invalid: list[str] = []
         self._pending_ref: Reference | None = None
         self._ref_receipt = 0.0
+        self._meas_stamp_ns = 0
         self._cmd = JointState()
         self._cmd.name = list(names.JOINT_NAMES)
         self._last_status = Status.NO_STATE
@@ -278,11 +280,11 @@ class ComputedTorqueNode(Node):
                 self._invalid.append(str(exc))
             self.get_logger().warning(f'joint_states rejected: {exc}', throttle_duration_sec=2.0)
             return
-        stamp = time_to_sec(msg.header.stamp)
-        if stamp == 0.0:
-            stamp = self.get_clock().now().nanoseconds * 1e-9
+        stamp_ns = time_to_ns(msg.header.stamp)
+        if stamp_ns == 0:
+            stamp_ns = self.get_clock().now().nanoseconds
         with self._lock:
-            self._latest_state = (q, qd, stamp, t_recv)
+            self._latest_state = (q, qd, stamp_ns * 1e-9, t_recv, stamp_ns)
 
     def _on_reference(self, msg: JointTrajectory) -> None:
         # "Now" on the reference clock is the stamp of the newest state (the measurement clock; the
@@ -352,7 +354,8 @@ class ComputedTorqueNode(Node):
         for reason in invalid:
             ctl.reject_state(reason)
         if st is not None:
-            ctl.update_state(*st)
+            ctl.update_state(*st[:4])
+            self._meas_stamp_ns = st[4]  # copied exactly into the command's stamp
         if ref is not None:
             t_meas = ctl.measurement_time
             how = ctl.set_reference(ref, self._ref_receipt if t_meas is None else t_meas)
@@ -363,7 +366,7 @@ class ComputedTorqueNode(Node):
         compute = time.monotonic() - t0
         if out.tau is not None:
             cmd = self._cmd
-            cmd.header.stamp = _stamp_msg(ctl.measurement_time, cmd.header.stamp)
+            cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(self._meas_stamp_ns, 1_000_000_000)
             cmd.effort = out.tau
             self.pub.publish(cmd)
         self._last_error = out.error
@@ -467,13 +470,6 @@ class ComputedTorqueNode(Node):
         with self._pub_lock:
             self._closing = True
         super().destroy_node()
-
-
-def _stamp_msg(t: float, stamp):
-    """Write ``t`` [s] into a ``builtin_interfaces/Time`` in place and return it."""
-    ns = int(round(t * 1e9))
-    stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
-    return stamp
 
 
 def main(args: list[str] | None = None) -> None:
