@@ -17,7 +17,8 @@ Prints one table, writes ``bench/results/bench_driver.json``, exits 0 (targets a
 asserted; issue 4: no missed cycle over 60 s on an idle machine, p99 period error ≤ 0.5 ms, never 3
 missed in a row).
 
-Usage: ``scripts/with_env.sh python -P bench/bench_driver.py [--seconds 60] [--bare-seconds 20]``
+Usage: ``scripts/with_env.sh python -P bench/bench_driver.py [--seconds 60] [--bare-seconds 20]
+[--realtime-priority 50]``
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import numpy as np
 CYCLE = 0.002  # [s] the PA10 controller cycle
 
 
-def bare_loop(seconds: float, freeze_gc: bool) -> dict:
+def bare_loop(seconds: float, freeze_gc: bool, priority: int = 0) -> dict:
     """Run ServoLoop + SimBackend in this process for ``seconds``; return its statistics."""
     from pa10_driver.controller import Controller, ControllerConfig
     from pa10_driver.servo_loop import ServoLoop
@@ -44,6 +45,7 @@ def bare_loop(seconds: float, freeze_gc: bool) -> dict:
     model = load_model()
     loop = ServoLoop(SimBackend(model, integration_dt=0.001), Controller(model, ControllerConfig(), enabled=True),
                      CYCLE, stats_window=int(seconds / CYCLE) + 10, freeze_gc=freeze_gc)
+    loop.realtime_priority = priority
     loop.start()
     time.sleep(seconds)  # a benchmark runs for a duration by definition
     s = loop.stats()
@@ -54,7 +56,7 @@ def bare_loop(seconds: float, freeze_gc: bool) -> dict:
             'compute_mean_ms': s.compute_mean * 1e3}
 
 
-def driver_process(seconds: float) -> tuple[dict, dict]:
+def driver_process(seconds: float, priority: int = 0) -> tuple[dict, dict]:
     """Run the driver executable; return (loop statistics from driver_state, joint_states latency)."""
     from sensor_msgs.msg import JointState
 
@@ -74,7 +76,7 @@ def driver_process(seconds: float) -> tuple[dict, dict]:
 
         ros.node.create_subscription(JointState, names.JOINT_STATES, on_js, names.STATE_RECORD_QOS)
         states = ros.collect(names.DRIVER_STATE, DriverState, keep=5)
-        ros.run('pa10_driver', 'driver')
+        ros.run('pa10_driver', 'driver', parameters={'realtime_priority': priority})
         states.wait_for_count(1, 60.0)
         ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.VELOCITY), 30.0)
         pub = ros.publisher(names.COMMAND_VELOCITY, JointState, names.COMMAND_PUB_QOS)
@@ -112,12 +114,15 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--seconds', type=float, default=60.0, help='duration of the driver-process run [s]')
     ap.add_argument('--bare-seconds', type=float, default=20.0, help='duration of each bare-loop run [s]')
+    ap.add_argument('--realtime-priority', type=int, default=0,
+                    help='SCHED_FIFO priority of the loop thread (0: normal; needs CAP_SYS_NICE)')
     args = ap.parse_args(argv)
     load = os.getloadavg()
     print(f'load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores')
-    loop, lat = driver_process(args.seconds)
-    bare = {f'gc_freeze={fz}': bare_loop(args.bare_seconds, fz) for fz in (True, False)}
-    print(f'\nservo loop, 2 ms, sim backend, inside the driver process ({args.seconds:.0f} s, VELOCITY stream):')
+    loop, lat = driver_process(args.seconds, args.realtime_priority)
+    bare = {f'gc_freeze={fz}': bare_loop(args.bare_seconds, fz, args.realtime_priority) for fz in (True, False)}
+    print(f'\nservo loop, 2 ms, sim backend, inside the driver process ({args.seconds:.0f} s, VELOCITY stream, '
+          f'realtime_priority {args.realtime_priority}):')
     print(f'  cycles/s {loop["cycles_per_s"]:.1f}  period mean {loop["period_mean_ms"]:.3f} ms  '
           f'p99 {loop["period_p99_ms"]:.3f} ms  max {loop["period_max_ms"]:.2f} ms  '
           f'missed {loop["missed_cycles"]}  longest run {loop["max_consecutive_missed"]}  '
@@ -129,7 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     for k, b in bare.items():
         print(f'  {k:<18} {b["period_median_ms"]:9.3f} {b["period_p99_ms"]:7.3f} {b["period_max_ms"]:8.2f} '
               f'{b["missed_cycles"]:8d} {b["max_consecutive_missed"]:12d} {b["compute_mean_ms"]:11.3f}')
-    out = {'load_average': load, 'driver_loop': loop, 'joint_states_latency': lat, 'bare_loop': bare,
+    out = {'load_average': load, 'realtime_priority': args.realtime_priority, 'driver_loop': loop,
+           'joint_states_latency': lat, 'bare_loop': bare,
            'seconds': args.seconds, 'bare_seconds': args.bare_seconds}
     os.makedirs(os.path.join(os.path.dirname(os.path.abspath(__file__)), 'results'), exist_ok=True)
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'results', 'bench_driver.json')

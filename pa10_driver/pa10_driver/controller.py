@@ -7,8 +7,10 @@ no thread and no clock of its own: :class:`pa10_driver.servo_loop.ServoLoop` cal
 calls the ``command_*`` / mode / latch methods. Both sides hold the loop's lock while they do.
 
 The PA10 takes speed commands, so POSITION, TRAJECTORY and HOLD are speed commands
-``q̇_ref + K_p (q_ref − q)`` around a jerk-limited ruckig reference; VELOCITY is the commanded speed,
-acceleration-limited; EFFORT puts the commanded axes in torque mode.
+``q̇_ref + K_p (q_ref − q)`` around a jerk-limited ruckig reference (a stamped, consistent stream of
+position targets, like the thesis's 10 ms IK samples, is followed by extrapolating the latest
+sample with the stream's velocity instead); VELOCITY is the commanded speed, acceleration-limited;
+EFFORT puts the commanded axes in torque mode.
 
 Safety rules (issue 4): wrong-mode commands are refused and counted; speed and torque commands are
 clamped to the limits and position targets to the limits minus ``limit_margin``; inside that
