@@ -256,3 +256,14 @@ def test_parameter_set_from_a_data_file(tmp_path):
         extra = dyn.gravity(q) - load_dynamics(impl).gravity(q)
         # 1 kg more at link 7's centre of mass, 0.022 m past the wrist: S2 lever d_se + d_ew + 0.022
         assert extra[1] == pytest.approx(-G * 1.0 * (D_SE + D_EW + 0.022), abs=1e-9)
+
+
+def test_valid_export_with_armature_gives_identical_dynamics():
+    """pa10_model.md 7.2: link 1's valid tensor plus the S1 armature equals the raw thesis tensor."""
+    raw, valid = PinocchioDynamics(), PinocchioDynamics(valid_tensors=True)
+    assert valid.pin_model.armature[0] > 0.4 and raw.pin_model.armature[0] == 0.0
+    for _ in range(10):
+        q, qd, qdd = random_state(raw.model)
+        np.testing.assert_allclose(valid.inverse_dynamics(q, qd, qdd), raw.inverse_dynamics(q, qd, qdd), atol=1e-9)
+        np.testing.assert_allclose(valid.forward_dynamics(q, qd, qdd), raw.forward_dynamics(q, qd, qdd), atol=1e-8)
+        assert valid.total_energy(q, qd) == pytest.approx(raw.total_energy(q, qd), abs=1e-9)
