@@ -185,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run E1 on the simulated arm and print the summary table."""
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--psi-deg', type=float, nargs='*', default=[math.degrees(p) for p in EXPERIMENT_ARM_ANGLES])
+    ap.add_argument('--realtime-priority', type=int, default=50,
+                    help="the driver's servo-loop SCHED_FIFO priority (0: normal; refused without CAP_SYS_NICE)")
     args = ap.parse_args(argv)
     model = load_model()
     os.makedirs(OUT, exist_ok=True)
@@ -193,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     with RosHarness() as ros:
         joints = ros.collect(names.JOINT_STATES, JointState)
         states = ros.collect(names.DRIVER_STATE, DriverState, keep=5)
-        ros.run('pa10_driver', 'driver')
+        ros.run('pa10_driver', 'driver', parameters={'realtime_priority': args.realtime_priority})
         joints.wait_for_count(5, 60.0)
         r = ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.POSITION), 30.0)
         assert r.success, r.message
@@ -218,7 +220,8 @@ def main(argv: list[str] | None = None) -> int:
                        np.column_stack([ts, pos, flange(pos, model)[:, :3, 3]]), delimiter=',',
                        header='t_s,' + ','.join(model.joint_names) + ',x_m,y_m,z_m', comments='')
     with open(os.path.join(OUT, 'summary.json'), 'w', encoding='utf-8') as f:
-        json.dump({'radius_m': RADIUS, 'sample_s': SAMPLE, 'results': results}, f, indent=2)
+        json.dump({'radius_m': RADIUS, 'sample_s': SAMPLE, 'realtime_priority': args.realtime_priority,
+                   'load_average_at_end': os.getloadavg(), 'results': results}, f, indent=2)
 
     fig, axes = plt.subplots(1, len(curves), figsize=(3.2 * len(curves), 3.2), squeeze=False)
     for ax, (psi_deg, _ts, p, _e, T) in zip(axes[0], curves, strict=True):

@@ -189,7 +189,26 @@ class DriverNode(Node):
 
     def _on_position(self, msg: JointState) -> None:
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        self._joint_command(msg, 'position', Controller.command_position, timed=True, stamp=stamp)
+        now = time.monotonic()
+        if stamp:
+            # A stamped sample is dated by its stamp (same-host system clock): a sample delivered
+            # late is then placed at its own time, not at its arrival (only within the timeout,
+            # so a foreign or wrong clock falls back to the arrival time).
+            latency = time.time() - stamp
+            if 0.0 <= latency <= self.controller.config.command_timeout:
+                now -= latency
+        try:
+            idx, vals = joint_field(msg, 'position', self.joint_names)
+        except MessageError as exc:
+            self._reject(f'position command: {exc}')
+            return
+        except Exception as exc:  # noqa: BLE001 - a client's message must never end the node
+            self._reject(f'position command: {type(exc).__name__}: {exc}')
+            return
+        if len(idx) == 0:
+            self._reject('position command: no joints')
+            return
+        self._store(Controller.command_position, idx, vals, now, stamp=stamp)
 
     def _on_velocity(self, msg: JointState) -> None:
         self._joint_command(msg, 'velocity', Controller.command_velocity, timed=True)
