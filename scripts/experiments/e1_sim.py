@@ -87,13 +87,25 @@ def rotation_angle(R: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip((np.trace(M, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))
 
 
-def play(ros: RosHarness, joints, pub, t: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Move to q[0], then publish q[k] at t0 + t[k]; return measured ``(times since t0, positions)``."""
+def play(ros: RosHarness, joints, pub, t: np.ndarray, q: np.ndarray,
+         priority: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Move to q[0], then publish q[k] at t0 + t[k]; return measured ``(times since t0, positions)``.
+
+    With ``priority`` > 0 the 10 ms sample clock (this thread) runs SCHED_FIFO where permitted, like
+    the driver's loop: on a shared machine a starved publisher otherwise sends bunched samples.
+    """
     names_ = list(load_model().joint_names)
     pub.publish(JointState(name=names_, position=q[0].tolist()))
     joints.wait_for_message(lambda m: np.max(np.abs(np.array(m.position) - q[0])) < SETTLE_TOL
                             and np.max(np.abs(m.velocity)) < 1e-3, 60.0, 'the arm at the first sample')
     joints.clear()
+    realtime = False
+    if priority > 0:
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            realtime = True
+        except (AttributeError, OSError):
+            pass  # not permitted: normal scheduling
     t0 = time.time()
     for k in range(len(t)):
         delay = t0 + t[k] - time.time()
@@ -103,6 +115,8 @@ def play(ros: RosHarness, joints, pub, t: np.ndarray, q: np.ndarray) -> tuple[np
         ns = int((t0 + t[k]) * 1e9)  # stamped with the sample time: the driver's stream velocity
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
         pub.publish(msg)
+    if realtime:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
     end = t0 + t[-1] + TAIL
     joints.wait_for_message(lambda m: m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 >= end, 30.0,
                             'the recording tail')
@@ -205,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
             psi = math.radians(psi_deg)
             t, T, q = joint_trajectory(psi, model)
             c0 = states.last.missed_cycles if states.last is not None else 0
-            ts, pos = play(ros, joints, pub, t, q)
+            ts, pos = play(ros, joints, pub, t, q, args.realtime_priority)
             res, curve = evaluate(psi_deg, t, T, q, ts, pos, model)
             s = states.last
             res['driver_missed_cycles_during_run'] = int(s.missed_cycles - c0)
