@@ -132,6 +132,7 @@ class Controller:
         self._holding = True  # speed axes follow the generator's reference
         self._q = np.zeros(N_AXES)
         self._qd = np.zeros(N_AXES)
+        self._have_state = False
 
     # ------------------------------------------------------------------------------- requests
     @property
@@ -150,7 +151,7 @@ class Controller:
         return self.mode == Mode.TRAJECTORY and self.gen.trajectory_active
 
     def request_mode(self, mode: int) -> None:
-        """Switch mode at the next cycle, starting from a hold at the current position.
+        """Switch mode, starting from a hold at the current position (the last measured state).
 
         Raises:
             CommandRefused: unknown mode, or e-stop / fault latched.
@@ -160,7 +161,17 @@ class Controller:
         except ValueError as exc:
             raise CommandRefused(f'unknown mode {mode}; expected one of {[x.value for x in Mode]}') from exc
         self._refuse_if_latched()
-        self._pending_mode = m
+        self._switch(m)
+
+    def _switch(self, m: Mode) -> None:
+        """Enter mode ``m`` now, from a hold at the last measured state (so that a command sent
+        right after the switch is kept), or at the next cycle when braked or before any state."""
+        if self._have_state and not self.brakes_engaged:
+            self.mode = m
+            self._pending_mode = None
+            self._restart_from(self._q, self._qd)
+        else:
+            self._pending_mode = m
 
     def enable(self) -> None:
         """Servo power on, brakes released; hold at the current position.
@@ -171,7 +182,7 @@ class Controller:
         self._refuse_if_latched()
         if not self.enabled:
             self.enabled = True
-            self._pending_mode = self.effective_mode
+            self._switch(self.effective_mode)
 
     def disable(self) -> None:
         """Brakes on, servo power off (at once)."""
@@ -358,6 +369,7 @@ class Controller:
         q = np.asarray(state.position, dtype=float)
         qd = np.asarray(state.velocity, dtype=float)
         self._q, self._qd = q, qd
+        self._have_state = True
         self._check_fault(state)
         if self.brakes_engaged:
             self._restart_from(q, np.zeros(N_AXES))

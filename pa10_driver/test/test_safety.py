@@ -235,3 +235,18 @@ def test_malformed_input_counter():
     rig.ctrl.refuse('velocity: non-finite value at index [0]')
     assert rig.ctrl.counters.commands_rejected == 1
     assert 'non-finite' in rig.ctrl.counters.last_rejection
+
+
+def test_a_command_right_after_a_mode_switch_is_kept():
+    rig = Rig()
+    rig.cycles(2)
+    rig.ctrl.request_mode(Mode.POSITION)  # no cycle in between: the next command must not be lost
+    target = MODEL.ready_pose.copy()
+    target[0] += 0.2
+    rig.ctrl.command_position(ALL, target)
+    rig.cycles(1500)
+    assert rig.q[0] == pytest.approx(target[0], abs=1e-6)
+    rig.ctrl.request_mode(Mode.TRAJECTORY)
+    rig.ctrl.command_trajectory(np.array([1]), np.array([0.5]), np.array([[MODEL.ready_pose[1] + 0.1]]), None)
+    rig.cycles(1000)
+    assert rig.q[1] == pytest.approx(MODEL.ready_pose[1] + 0.1, abs=1e-6)
