@@ -60,6 +60,8 @@ LINES = {
     'E3c': np.array([0.0, 0.1, 0.1]),
 }
 TRAJECTORIES = ('E3a', 'E3b', 'E3c', 'E3d')
+#: Extra facts of the last run (transport specific), copied into its figures.
+RUN_NOTES: dict = {}
 
 
 def path_start(traj: str) -> np.ndarray:
@@ -147,11 +149,12 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
     from pa10_msgs_py.testing import RosHarness
 
     q0 = start_configuration(traj, psi, model)
-    with RosHarness() as ros:
+    # The driver's exit code is not this experiment's business (its shutdown is checked by its own tests).
+    with RosHarness(check_exit_codes=False) as ros:
         ros.run('pa10_driver', 'driver', parameters={'initial_positions': [float(x) for x in q0]})
         ros.run('pa10_kinematics', 'servo', parameters={'mode': mode})
         js = ros.collect(names.JOINT_STATES, JointState)
-        status = ros.collect(names.SERVO_STATUS, ServoStatus, keep=5)
+        status = ros.collect(names.SERVO_STATUS, ServoStatus)
         js.wait_for_count(5, 60.0)
         status.wait_for_count(1, 60.0)
         res = ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.VELOCITY), 30.0)
@@ -188,6 +191,10 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
         th.join(DURATION + settle + 30.0)
         stop.set()
         msgs = js.snapshot()
+        t_end = t_start + DURATION
+        stale = sum(1 for m in status.snapshot() if m.code == ServoStatus.COMMAND_TIMEOUT
+                    and time_to_sec(m.header.stamp) < t_end)
+        RUN_NOTES['timeouts_during_path'] = stale
         if os.environ.get('E3_DEBUG'):
             for proc in ros.processes:
                 print(proc.report()[-1500:])
@@ -272,9 +279,14 @@ def main(argv: list[str] | None = None) -> int:
         for psi in EXPERIMENT_ARM_ANGLES:
             for mode in ('thesis', 'normal'):
                 t0 = time.monotonic()
-                t, q, qd = run(traj, psi, mode, args.settle, model)
+                RUN_NOTES.clear()
+                try:
+                    t, q, qd = run(traj, psi, mode, args.settle, model)
+                except Exception as exc:  # noqa: BLE001 - one failed run must not lose the others
+                    print(f'{traj} ψ={math.degrees(psi):4.0f}° {mode:6s} FAILED: {exc!r}'[:300], flush=True)
+                    continue
                 r = figures(traj, psi, t, q, qd, model)
-                r.update(trajectory=traj, psi=psi, mode=mode, transport=args.transport)
+                r.update(trajectory=traj, psi=psi, mode=mode, transport=args.transport, **RUN_NOTES)
                 results.append(r)
                 print(f'{traj} ψ={math.degrees(psi):4.0f}° {mode:6s} path max {r["path_error_max_mm"]:9.3f} mm '
                       f'rms {r["path_error_rms_mm"]:8.3f} final {r["final_position_error_mm"]:8.3f} mm '
@@ -285,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
     with open(os.path.join(OUT, f'e3_servo_{args.transport}.json'), 'w', encoding='utf-8') as f:
         json.dump({'transport': args.transport, 'duration_s': DURATION, 'rate_hz': RATE, 'runs': clean}, f, indent=1)
     with open(os.path.join(OUT, f'e3_servo_{args.transport}.csv'), 'w', newline='', encoding='utf-8') as f:
-        w = csv.DictWriter(f, fieldnames=list(clean[0]))
+        w = csv.DictWriter(f, fieldnames=sorted({k for r in clean for k in r}))
         w.writeheader()
         w.writerows(clean)
     plot(results, args.transport)
