@@ -105,21 +105,26 @@ def latency_bench(rounds: int, mode: str) -> tuple[list[float], str]:
             ros.wait_until(lambda: cmds.last is None or time.monotonic() - cmds.receive_times[-1] > 0.3, 10.0,
                            'servo idle')
             cmds.clear()
-            m = TwistStamped()
-            m.header.frame_id = names.BASE_FRAME
-            m.twist.linear.z = 0.001
-            now = clock.now()
-            m.header.stamp = now.to_msg()
-            pub.publish(m)
-            cmds.wait_for_count(1, 5.0)
-            first = cmds.messages[0]
-            arrival_ns = clock.now().nanoseconds
-            # The first command's own stamp is the servo cycle that saw the twist; use the arrival.
-            lat.append((arrival_ns - time_to_ns(m.header.stamp)) * 1e-9)
-            del first
-        time.sleep(0.0)
+            # Stream twists as a client would (every 2 ms, each stamped when sent) until the first
+            # command arrives; the latency counts from the first twist's stamp (a dropped first
+            # twist counts against the servo).
+            first_ns = None
+            deadline = time.monotonic() + 5.0
+            while cmds.last is None and time.monotonic() < deadline:
+                m = TwistStamped()
+                m.header.frame_id = names.BASE_FRAME
+                m.twist.linear.z = 0.001
+                m.header.stamp = clock.now().to_msg()
+                first_ns = time_to_ns(m.header.stamp) if first_ns is None else first_ns
+                pub.publish(m)
+                time.sleep(0.002)  # the client's publishing period
+            if cmds.last is None:
+                continue
+            arrival = cmds.receive_times[0]
+            arrival_ns = clock.now().nanoseconds - int((time.monotonic() - arrival) * 1e9)
+            lat.append((arrival_ns - first_ns) * 1e-9)
         log = servo.output()
-    servo_log = servo.output() if not log else log
+    servo_log = log
     stat_lines = re.findall(r'loop: .*', servo_log)
     return lat, (stat_lines[-1] if stat_lines else 'no loop statistics logged (run shorter than 10 s)')
 
