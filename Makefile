@@ -11,7 +11,7 @@ PACKAGES := pa10_msgs_py pa10_kinematics pa10_dynamics pa10_driver pa10_teleop
 SOURCES := $(shell find $(PACKAGES) -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' -o -name '*.cmake' -o -name '*.yaml' | grep -v /test/) $(wildcard pa10_msgs_py/pa10_msgs_py/*.py)
 PYTEST_ARGS ?=
 
-.PHONY: setup build demo test unit integration bench experiments clean
+.PHONY: setup build demo test unit integration lint bench experiments clean
 
 setup: $(STAMP)
 
@@ -39,6 +39,9 @@ unit: build
 
 integration: build
 	$(WITH_ENV) python -P -m pytest -m integration $(PYTEST_ARGS)
+
+lint: setup
+	$(VENV)/bin/ruff check .
 
 bench: build
 	$(WITH_ENV) python bench/run_all.py

@@ -29,12 +29,12 @@ import tempfile
 import time
 
 import numpy as np
+
 from pa10_driver.arcnet.backend import ArcnetBackend, ArcnetConfig
 from pa10_driver.backend import AxisCommand
 from pa10_driver.controller import Controller, ControllerConfig
 from pa10_driver.servo_loop import ServoLoop
 from pa10_driver.sim import SimBackend
-
 from pa10_kinematics import load_model
 
 CYCLE = 0.002  # [s]

@@ -35,9 +35,9 @@ import os
 import re
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
-import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -289,7 +289,8 @@ def main() -> int:
                 play_results[f'rate {rate}'] = r
                 print(f'\nplay {args.play_seconds:.0f} s of 500 Hz joint_states at rate {rate}: {r["received"]} of '
                       f'{r["messages"]} received; publish-time error median {r["median_ms"]:.3f} ms, '
-                      f'p95 {r["p95_ms"]:.3f} ms, p99 {r["p99_ms"]:.3f} ms, max {r["max_ms"]:.3f} ms\n  {r["player_summary"]}')
+                      f'p95 {r["p95_ms"]:.3f} ms, p99 {r["p99_ms"]:.3f} ms, max {r["max_ms"]:.3f} ms\n'
+                      f'  {r["player_summary"]}')
     out = Path(__file__).resolve().parent / 'results' / 'bench_bag.json'
     out.parent.mkdir(exist_ok=True)
     out.write_text(json.dumps({'messages': len(messages), 'payload_bytes': payload, 'seconds': args.seconds,

@@ -31,9 +31,9 @@ import sys
 import time
 
 import numpy as np
-from pa10_kinematics.ik import MAX_LIMIT_MARGIN, NEAREST_TO_SEED, solve_ik
 
 from pa10_kinematics import arm_angle, fk, global_configuration, ik, ik_batch, ik_batch_all, load_model, wrist_centre
+from pa10_kinematics.ik import MAX_LIMIT_MARGIN, NEAREST_TO_SEED, solve_ik
 
 
 def random_poses(model, n, rng):
@@ -202,11 +202,10 @@ def bench_batch(model, n, rng):
 def bench_service(qs, Ts, calls):
     import threading
 
-    from pa10_msgs_py.conversions import matrix_to_pose
-    from pa10_msgs_py.testing import RosHarness
-
     from pa10_msgs_py import names
+    from pa10_msgs_py.conversions import matrix_to_pose
     from pa10_msgs_py.srv import SolveIK
+    from pa10_msgs_py.testing import RosHarness
 
     out = {}
     with RosHarness() as ros:

@@ -16,7 +16,7 @@ setup(
     zip_safe=True,
     maintainer='PA10 suite maintainers',
     maintainer_email='pa10-suite@example.org',
-    description='PA10 driver: 2 ms servo loop, simulated arm (pinocchio ABA) and the real controller over ARCNET, with an ARCNET controller emulator.',
+    description='PA10 driver: 2 ms servo loop, simulated arm, the real controller over ARCNET, and its emulator.',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

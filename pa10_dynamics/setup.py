@@ -16,7 +16,7 @@ setup(
     zip_safe=True,
     maintainer='PA10 suite maintainers',
     maintainer_email='pa10-suite@example.org',
-    description='PA10 equations of motion (thesis Lagrange form and pinocchio), jerk-limited trajectories with ruckig, the computed_torque node.',
+    description='PA10 equations of motion (thesis and pinocchio), ruckig trajectories, computed-torque control.',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer='PA10 suite maintainers',
     maintainer_email='pa10-suite@example.org',
-    description='PA10-7C model, forward kinematics, Jacobian, arm angle, analytic IK with the arm angle, URDF, the ik_service and servo nodes.',
+    description='PA10 model, FK, Jacobian, arm angle, analytic IK, URDF, the ik_service and servo nodes.',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

@@ -16,7 +16,9 @@ setup(
     zip_safe=True,
     maintainer='PA10 suite maintainers',
     maintainer_email='pa10-suite@example.org',
-    description='Phantom Omni (Geomagic Touch) teleoperation of the PA10: the teleop bridge and an Omni simulator.',
+    description=(
+        'Phantom Omni (Geomagic Touch) teleoperation of the PA10: the teleop bridge and an Omni simulator.'
+    ),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

@@ -12,15 +12,15 @@ import os
 import time
 
 import pytest
-from pa10_driver.arcnet import protocol as p
-from pa10_driver.emulator import control_request
-from pa10_msgs_py.testing import RosHarness, WaitTimeout
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
+from pa10_driver.arcnet import protocol as p
+from pa10_driver.emulator import control_request
 from pa10_msgs_py import names
 from pa10_msgs_py.msg import DriverState
 from pa10_msgs_py.srv import SetMode
+from pa10_msgs_py.testing import RosHarness, WaitTimeout
 
 pytestmark = pytest.mark.integration
 

@@ -47,14 +47,14 @@ RATE = 500.0  # [Hz], reference sampling = control rate
 SETTLE = 1.5  # [s] after the end of the move: at rest at the goal (7 time constants at OMEGA)
 
 
-def clean_mask(t: np.ndarray, events: np.ndarray, late: np.ndarray = np.zeros(0)) -> np.ndarray:
+def clean_mask(t: np.ndarray, events: np.ndarray, late: np.ndarray | None = None) -> np.ndarray:
     """True at times ``t`` not within [gap start, gap end + RECOVERY] of a gap > MAX_GAP in ``events``
     and not within [l, l + RECOVERY] of a late event time ``l``."""
     events = np.sort(events)
     ok = np.ones(t.shape, dtype=bool)
     for i in np.flatnonzero(np.diff(events) > MAX_GAP):
         ok &= ~((t >= events[i]) & (t <= events[i + 1] + RECOVERY))
-    for lt in late:
+    for lt in () if late is None else late:
         ok &= ~((t >= lt) & (t <= lt + RECOVERY))
     return ok
 

@@ -11,7 +11,6 @@ import time
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from pa10_msgs_py.testing import RosHarness
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from sensor_msgs.msg import JointState
@@ -24,6 +23,7 @@ from pa10_msgs_py import names
 from pa10_msgs_py.conversions import sec_to_duration
 from pa10_msgs_py.msg import DriverState
 from pa10_msgs_py.srv import SetMode
+from pa10_msgs_py.testing import RosHarness
 
 pytestmark = pytest.mark.integration
 

@@ -9,9 +9,6 @@ import math
 
 import numpy as np
 import pytest
-from pa10_kinematics.model import pose_matrix
-from pa10_msgs_py.conversions import fill_joint_state, matrix_to_pose, pose_to_matrix
-from pa10_msgs_py.testing import RosHarness, WaitTimeout
 from sensor_msgs.msg import JointState
 
 from pa10_kinematics import (
@@ -26,9 +23,12 @@ from pa10_kinematics import (
     manipulability,
     max_margin_arm_angle,
 )
+from pa10_kinematics.model import pose_matrix
 from pa10_msgs_py import names
+from pa10_msgs_py.conversions import fill_joint_state, matrix_to_pose, pose_to_matrix
 from pa10_msgs_py.msg import KinematicState
 from pa10_msgs_py.srv import SolveIK
+from pa10_msgs_py.testing import RosHarness, WaitTimeout
 
 pytestmark = pytest.mark.integration
 
@@ -192,8 +192,9 @@ def test_model_preset_length_override_and_tool_offset_parameters():
 
 def test_parameter_surface_matches_the_schema():
     """In-process: every schema row is declared with its default, range and read-only flag."""
-    from pa10_kinematics.nodes.ik_service import SCHEMA, IKServiceNode
     from rclpy.parameter import Parameter
+
+    from pa10_kinematics.nodes.ik_service import SCHEMA, IKServiceNode
 
     with RosHarness() as ros:
         node = ros.add_node(IKServiceNode(parameter_overrides=[Parameter('near_wrist_threshold', value=0.2)],

@@ -62,7 +62,7 @@ def test_every_node_joins_the_graph_and_exits_cleanly_on_sigint():
             return all(name in present for name in procs)
 
         ros.wait_until(joined, timeout=60.0, what=f'nodes {sorted(procs)} in the graph')
-        for name, proc in procs.items():
+        for proc in procs.values():
             assert proc.alive(), proc.report()
-    for name, proc in procs.items():
+    for proc in procs.values():
         assert proc.returncode == 0, proc.report()

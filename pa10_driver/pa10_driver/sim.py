@@ -149,7 +149,7 @@ class ArmPhysics:
         free = ~locked
         speed = free & (mode == int(AxisMode.SPEED))
         torque = free & ~speed
-        any_speed, any_locked, any_free = bool(speed.any()), bool(locked.any()), bool(free.any())
+        any_speed, any_locked = bool(speed.any()), bool(locked.any())
         v_cmd = np.minimum(np.maximum(value, -self._v_max), self._v_max)
         tau_cmd = np.where(torque, np.minimum(np.maximum(value, -self._tau_max), self._tau_max), 0.0)
         n = max(1, math.ceil(dt / self.integration_dt - 1e-9))

@@ -8,6 +8,7 @@ import time
 
 import numpy as np
 import pytest
+
 from pa10_driver.arcnet import protocol as p
 from pa10_driver.arcnet.backend import ArcnetBackend, ArcnetConfig
 from pa10_driver.arcnet.params import ARCNET_PARAMS
@@ -15,7 +16,6 @@ from pa10_driver.arcnet.transport import PACKET_OUTGOING, RawArcnetTransport, Tr
 from pa10_driver.backend import AxisCommand, AxisMode, BackendError
 from pa10_driver.backends import make_backend
 from pa10_driver.emulator import ControllerEmulator, DirectTransport, EmulatorConfig, EmulatorServer, ManualClock
-
 from pa10_kinematics import load_model
 
 MODEL = load_model()

@@ -6,6 +6,7 @@ import socket
 
 import numpy as np
 import pytest
+
 from pa10_driver.arcnet import protocol as p
 from pa10_driver.emulator import (
     FAULT_KINDS,
@@ -20,7 +21,6 @@ from pa10_driver.emulator import (
     normalise_argv,
     parse_faults,
 )
-
 from pa10_kinematics import load_model
 
 MODEL = load_model()

@@ -5,6 +5,7 @@ import struct
 
 import numpy as np
 import pytest
+
 from pa10_driver.arcnet import protocol as p
 
 

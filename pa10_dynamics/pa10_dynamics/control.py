@@ -23,6 +23,7 @@ import bisect
 import dataclasses
 import enum
 import math
+
 import numpy as np
 
 from pa10_dynamics.dynamics import Dynamics, check_vector
@@ -32,7 +33,7 @@ from pa10_kinematics.model import N_JOINTS
 # --- control laws ----------------------------------------------------------------------------------
 
 
-class ControlLaw(str, enum.Enum):
+class ControlLaw(str, enum.Enum):  # noqa: UP042 - str() must stay the member name in logs
     """The control laws of the ``computed_torque`` node (parameter ``law``)."""
 
     COMPUTED_TORQUE = 'computed_torque'

@@ -172,7 +172,7 @@ def test_torques_within_limits():
     ctl.update_state(Q0, np.zeros(7), 0.0, 0.0)
     ctl.set_reference(Reference.hold(Q0 + 1.0), 0.0)  # a huge error, blended in
     ctl.blend_time = 1e-3
-    for k in range(5):
+    for _ in range(5):
         out = ctl.step(0.0)
     ctl.update_state(Q0, np.zeros(7), 0.5, 0.0)
     out = ctl.step(0.0)

@@ -107,7 +107,7 @@ def _chain(q: np.ndarray | list[float]) -> tuple[list[tuple[float, float, float]
 
 def _finish(q, model: Pa10Model, d_se: float, d_ew: float, d_wf: float) -> ServoKinematics:
     zs, xy7 = _chain(q)
-    z2, z3, z4, z7 = zs[2], zs[3], zs[4], zs[7]
+    z2, z4, z7 = zs[2], zs[4], zs[7]
     # Points relative to the shoulder centre (DH frame 0): elbow = o3 = o4, wrist = o5 = o6 = o7.
     ex, ey, ez = d_se * z2[0], d_se * z2[1], d_se * z2[2]
     wx, wy, wz = ex + d_ew * z4[0], ey + d_ew * z4[1], ez + d_ew * z4[2]

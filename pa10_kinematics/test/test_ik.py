@@ -12,9 +12,6 @@ import os
 
 import numpy as np
 import pytest
-from pa10_kinematics.ik import ALL_CONFIGURATIONS
-from pa10_kinematics.ik_batch import max_joint_step
-from pa10_kinematics.paths import EXPERIMENT_ARM_ANGLES, FORWARD_ROTATION, e1_circle
 
 from pa10_kinematics import (
     IKCode,
@@ -36,6 +33,9 @@ from pa10_kinematics import (
     wrap_to_limits,
     wrist_centre,
 )
+from pa10_kinematics.ik import ALL_CONFIGURATIONS
+from pa10_kinematics.ik_batch import max_joint_step
+from pa10_kinematics.paths import EXPERIMENT_ARM_ANGLES, FORWARD_ROTATION, e1_circle
 
 MODEL = load_model()
 RNG = np.random.default_rng(3141)
@@ -464,9 +464,8 @@ def test_solve_ik_rejects_malformed_requests():
 
 
 def test_kinematic_summary():
-    from pa10_kinematics.state import kinematic_summary
-
     from pa10_kinematics import jacobian, manipulability
+    from pa10_kinematics.state import kinematic_summary
 
     q = regular_q(1)[0]
     s = kinematic_summary(q)

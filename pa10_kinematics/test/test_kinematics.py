@@ -40,7 +40,6 @@ def ref_frames(q, d_bs=0.317, d_se=0.450, d_ew=0.480, d_wf=0.070):
     for qi, (alpha, d) in zip(q, table):
         T = T @ ref_dh(qi, d, alpha)
         out.append(T)
-    flange = T.copy()
     Tw = np.eye(4)
     Tw[2, 3] = d_wf
     out.append(T @ Tw)

@@ -10,6 +10,7 @@ from sensor_msgs.msg import JointState
 from pa10_msgs_py import names
 from pa10_msgs_py.conversions import (
     MessageError,
+    duration_to_sec,
     fill_joint_state,
     joint_field,
     joint_state_arrays,
@@ -19,7 +20,6 @@ from pa10_msgs_py.conversions import (
     pose_to_matrix,
     quaternion_to_matrix,
     sec_to_duration,
-    duration_to_sec,
     time_to_ns,
 )
 

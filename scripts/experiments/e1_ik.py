@@ -21,10 +21,10 @@ import os
 import sys
 
 import numpy as np
-from pa10_kinematics.ik_batch import max_joint_step
-from pa10_kinematics.paths import EXPERIMENT_ARM_ANGLES, e1_circle, e1_joint_trajectory
 
 from pa10_kinematics import fk, load_model, rotation_error
+from pa10_kinematics.ik_batch import max_joint_step
+from pa10_kinematics.paths import EXPERIMENT_ARM_ANGLES, e1_circle, e1_joint_trajectory
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 

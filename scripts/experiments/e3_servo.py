@@ -113,7 +113,6 @@ def run_physics(traj: str, psi: float, mode: str, settle: float, model,
     """ROS-free closed loop; returns ``(t, q, qd)`` of the measured arm."""
     from pa10_driver.backend import AxisCommand, AxisMode
     from pa10_driver.sim import ArmPhysics
-
     from pa10_kinematics.servo import CommandKind, Servo, ServoCommand, ServoParams
 
     dt = 1.0 / RATE

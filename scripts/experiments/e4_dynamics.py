@@ -36,9 +36,8 @@ import os
 import sys
 import time
 
-import numpy as np
-
 import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
@@ -192,7 +191,7 @@ def tracking_lockstep(rate: float, settle: float = 0.5) -> dict:
                     start_ns = arm.now_ns() + 100_000_000
                     pub.publish(_reference_msg(tr, start_ns))
                     end_ns = start_ns + int((tr.duration + settle) * 1e9)
-                    ros.wait_until(lambda: arm.now_ns() > end_ns, 300.0, 'the end of the run')
+                    ros.wait_until(lambda arm=arm, end_ns=end_ns: arm.now_ns() > end_ns, 300.0, 'the end of the run')
                 finally:
                     arm.stop()
             t = np.array([s for s, _ in arm.log]) * 1e-9 - start_ns * 1e-9
@@ -243,7 +242,8 @@ def tracking_driver(rate: float, settle: float = 0.5) -> dict:
             start_ns = time.time_ns() + 1_000_000_000  # 1 s from now (transfer and parse in time), wall clock
             pub.publish(_reference_msg(tr, start_ns))
             end = start_ns * 1e-9 + tr.duration + settle
-            js.wait_for(lambda m: bool(m) and time_to_sec(m[-1].header.stamp) > end, 60.0, 'the end of the run')
+            js.wait_for(lambda m, end=end: bool(m) and time_to_sec(m[-1].header.stamp) > end, 60.0,
+                        'the end of the run')
             msgs = js.snapshot()
             cm = cmds.snapshot()
             st = {kv.key: kv.value for kv in status.last.values} if status.last is not None else {}

@@ -6,9 +6,8 @@ The driver node appends :data:`ARCNET_PARAMS` to its own schema; defaults equal
 
 from __future__ import annotations
 
-from pa10_msgs_py.params import Param
-
 from pa10_driver.arcnet.backend import ArcnetConfig
+from pa10_msgs_py.params import Param
 
 _D = ArcnetConfig()
 

@@ -20,10 +20,9 @@ import time
 from typing import Any
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -40,6 +39,7 @@ from pa10_kinematics.urdf import urdf_string
 from pa10_msgs_py import names
 from pa10_msgs_py.conversions import MessageError, duration_to_sec, finite_vector, joint_field, joint_indices
 from pa10_msgs_py.msg import DriverState
+from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
 from pa10_msgs_py.srv import SetMode
 
@@ -359,27 +359,7 @@ def _executor():
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run pa10_driver driver``."""
-    rclpy.init(args=args)
-    node = None
-    executor = None
-    code = 0
-    try:
-        node = DriverNode()
-        executor = _executor()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except BackendError as exc:
-        sys.stderr.write(f'pa10_driver: cannot start: {exc}\n')
-        code = 1
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    return run_node(DriverNode, args, _executor, startup_errors=(BackendError, ValueError))
 
 
 if __name__ == '__main__':

@@ -44,9 +44,7 @@ import threading
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -72,6 +70,7 @@ from pa10_msgs_py.conversions import (
     time_to_ns,
     time_to_sec,
 )
+from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
 from pa10_msgs_py.srv import InverseDynamics, SetMode
 
@@ -472,31 +471,16 @@ class ComputedTorqueNode(Node):
         super().destroy_node()
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the node (``ros2 run pa10_dynamics computed_torque``); exits 0 on Ctrl-C."""
     argv = sys.argv if args is None else args
     if '--params-md' in argv:
         from pa10_msgs_py.params import markdown_table
 
         print(markdown_table(SCHEMA))
-        return
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = ComputedTorqueNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # Ctrl-C shuts the context down; if that lands between the executor's check and its next wait
-        # set, rclpy raises RCLError instead of ExternalShutdownException. Only then is it a normal stop.
-        if rclpy.ok():
-            raise
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        return 0
+    return run_node(ComputedTorqueNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -21,10 +21,6 @@ import math
 import sys
 
 import numpy as np
-import rclpy
-from pa10_msgs_py.conversions import MessageError, joint_state_arrays, matrix_to_pose, pose_to_matrix
-from pa10_msgs_py.params import Param, declare, values
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -33,7 +29,10 @@ from pa10_kinematics.ik import ARM_ANGLE_MODES, solve_ik
 from pa10_kinematics.model import LENGTH_NAMES, available_presets, load_model, pose_matrix
 from pa10_kinematics.state import NEAR_ELBOW, NEAR_SHOULDER, NEAR_WRIST, kinematic_summary
 from pa10_msgs_py import names
+from pa10_msgs_py.conversions import MessageError, joint_state_arrays, matrix_to_pose, pose_to_matrix
 from pa10_msgs_py.msg import KinematicState
+from pa10_msgs_py.node_main import run_node
+from pa10_msgs_py.params import Param, declare, values
 from pa10_msgs_py.srv import SolveIK
 
 SCHEMA: tuple[Param, ...] = (
@@ -166,26 +165,16 @@ class IKServiceNode(Node):
         self.pub.publish(out)
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """Run the node (``ros2 run pa10_kinematics ik_service``); exits 0 on Ctrl-C."""
     argv = sys.argv if args is None else args
     if '--params-md' in argv:
         from pa10_msgs_py.params import markdown_table
 
         print(markdown_table(SCHEMA))
-        return
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = IKServiceNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        return 0
+    return run_node(IKServiceNode, args)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

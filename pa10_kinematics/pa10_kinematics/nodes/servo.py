@@ -30,9 +30,8 @@ import threading
 import time
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -52,6 +51,7 @@ from pa10_msgs_py.conversions import (
     twist_to_array,
 )
 from pa10_msgs_py.msg import ServoStatus
+from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
 from pa10_msgs_py.srv import SetMode
 
@@ -390,21 +390,7 @@ def main(args: list[str] | None = None) -> int:
 
         print(markdown_table(SCHEMA))
         return 0
-    rclpy.init(args=args)
-    node = None
-    executor = MultiThreadedExecutor(num_threads=2)
-    try:
-        node = ServoNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(ServoNode, args, lambda: MultiThreadedExecutor(num_threads=2))
 
 
 if __name__ == '__main__':

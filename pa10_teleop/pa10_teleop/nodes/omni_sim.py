@@ -9,12 +9,11 @@ from __future__ import annotations
 
 import sys
 
-import rclpy
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from pa10_msgs_py import names
+from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
 from pa10_teleop.scripted import SCRIPTS, make_script
 
@@ -66,20 +65,8 @@ class OmniSim(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the simulated Omni until SIGINT (or until ``duration`` has passed)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = OmniSim()
-        while rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Run the simulated Omni until SIGINT or SIGTERM."""
+    return run_node(OmniSim, args)
 
 
 if __name__ == '__main__':

@@ -1,0 +1,69 @@
+"""One ``main()`` for every suite node: init → construct → spin → ordered teardown, exit 0 on SIGINT/SIGTERM.
+
+Why not ``rclpy.spin(node)`` with rclpy's own signal handler: that handler shuts the context down the
+moment SIGINT arrives, while the node's own threads (the driver's servo loop, the servo and
+computed-torque loops) and its timers may still publish; their ``publish`` then fails with
+"publisher's context is invalid" and the process exits 1 on an ordinary Ctrl-C. Here SIGINT and
+SIGTERM only set a flag; the executor is polled with a short timeout, and the teardown runs in the
+order style.md item 4 names while the context is still valid: executor shutdown, node destroyed
+(which stops the node's threads), context shut down.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import threading
+from collections.abc import Callable
+
+import rclpy
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+#: How often the spin loop looks at the stop flag [s].
+STOP_POLL_PERIOD = 0.1
+
+
+def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
+             executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
+             startup_errors: tuple[type[BaseException], ...] = (ValueError,)) -> int:
+    """Run one node until SIGINT or SIGTERM and return the process exit status.
+
+    Args:
+        make_node: Builds the node (after ``rclpy.init``).
+        args: Command-line arguments (``--ros-args ...``); default ``sys.argv``.
+        executor_factory: The executor to spin with.
+        startup_errors: Exceptions of ``make_node`` that mean "cannot start with this
+            configuration": printed as one line, exit status 1 (anything else propagates).
+
+    Returns:
+        0 after a signal or an external shutdown, 1 when the node could not start.
+    """
+    stop = threading.Event()
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node: Node | None = None
+    executor: Executor | None = None
+    code = 0
+    try:
+        try:
+            node = make_node()
+        except startup_errors as exc:
+            sys.stderr.write(f'cannot start: {exc}\n')
+            return 1
+        executor = executor_factory()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=STOP_POLL_PERIOD)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
