@@ -298,6 +298,17 @@ class ServoOutput:
 
 # --- small linear algebra ----------------------------------------------------------------------
 
+try:  # the LAPACK gufunc behind numpy.linalg.eigh, without its ~10 µs of argument checks
+    from numpy.linalg import _umath_linalg as _ul
+
+    def _eigh(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return _ul.eigh_lo(M, signature='d->dd')
+
+    def _eigvalsh(M: np.ndarray) -> np.ndarray:
+        return _ul.eigvalsh_lo(M, signature='d->d')
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _eigh, _eigvalsh = np.linalg.eigh, np.linalg.eigvalsh
+
 def thesis_velocity(J: np.ndarray, v: np.ndarray) -> np.ndarray:
     """The thesis's minimum-norm joint velocity ``Jᵀ (J Jᵀ)⁻¹ v`` [rad/s] for a ``(6,)`` twist."""
     return J.T @ np.linalg.solve(J @ J.T, v)
@@ -323,37 +334,41 @@ def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_dam
         ``σ_max |J⁺ v| / |v|`` (between 1 and κ; κ when ``v`` points along the weakest direction;
         1 for ``v = 0``).
     """
-    lam, V = np.linalg.eigh(J @ J.T)
-    s_min = math.sqrt(max(float(lam[0]), 0.0))
-    s_max = math.sqrt(max(float(lam[-1]), 0.0))
+    # One eigendecomposition, then few, larger numpy products; the 6- and 7-element vectors in floats.
+    lam, V = _eigh(J @ J.T)
+    lamL = lam.tolist()
+    l_min, l_max = lamL[0], lamL[-1]
+    s_min = math.sqrt(l_min if l_min > 0.0 else 0.0)
+    s_max = math.sqrt(l_max if l_max > 0.0 else 0.0)
     lam2 = 0.0
     if s_min < damping_threshold:
         lam2 = max_damping * max_damping * (1.0 - (s_min / damping_threshold) ** 2)
-    inv = 1.0 / np.maximum(lam + lam2, 1e-300)
-    a = V.T @ v
-    vv = float(v @ v)
+    inv = [1.0 / max(x + lam2, 1e-300) for x in lamL]
+    vL = v.tolist() if isinstance(v, np.ndarray) else [float(x) for x in v]
+    aL = (V.T @ v).tolist()
+    vv = sum(x * x for x in vL)
     kappa_v = 1.0
     if vv > 0.0:
-        kappa_v = math.sqrt(max(float(lam[-1]) * float((a * a / np.maximum(lam, 1e-300)).sum()) / vv, 1.0))
+        t = l_max * sum(x * x / max(y, 1e-300) for x, y in zip(aL, lamL)) / vv
+        kappa_v = math.sqrt(t if t > 1.0 else 1.0)
     if J_psi is None:
-        qd = J.T @ (V @ (inv * a))
+        qd = J.T @ (V @ np.array([x * y for x, y in zip(inv, aL)]))
         return qd, s_min, s_max, lam2, kappa_v
-    B = np.empty((6, 2))
-    B[:, 0] = v
-    B[:, 1] = J @ J_psi
-    X = V @ (inv[:, None] * (V.T @ B))
-    Y = J.T @ X
-    qd = Y[:, 0]
-    w = J_psi - Y[:, 1]
-    m = float(J_psi @ w)
-    c = (psi_rate - float(J_psi @ qd)) * m / (m * m + arm_angle_damping)
+    bL = (V.T @ (J @ J_psi)).tolist()
+    C = np.array(([x * y for x, y in zip(inv, aL)], [x * y for x, y in zip(inv, bL)]))
+    qdL, ywL = ((C @ V.T) @ J).tolist()
+    jpL = J_psi.tolist()
+    w = [x - y for x, y in zip(jpL, ywL)]
+    m = sum(x * y for x, y in zip(jpL, w))
+    c = (psi_rate - sum(x * y for x, y in zip(jpL, qdL))) * m / (m * m + arm_angle_damping)
+    cw = [c * x for x in w]
     if null_part is not None:
-        null_part[:] = c * w
-    return qd + c * w, s_min, s_max, lam2, kappa_v
+        null_part[:] = cw
+    return np.array([x + y for x, y in zip(qdL, cw)]), s_min, s_max, lam2, kappa_v
 
 
 def _condition(J: np.ndarray) -> float:
-    lam = np.linalg.eigvalsh(J @ J.T)
+    lam = _eigvalsh(J @ J.T)
     return math.sqrt(max(float(lam[-1]), 0.0) / max(float(lam[0]), 1e-300))
 
 
