@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, TwistStamped
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import Float64, Header
 from std_srvs.srv import SetBool
 
 from pa10_kinematics import arm_angle, fk, load_model
@@ -101,6 +101,16 @@ def test_twist_moves_the_flange_then_a_stale_stream_halts_and_holds():
         assert np.linalg.norm(fk(q_now(js), M)[:3, 3] - p_hold) < 2e-4
 
 
+def publish_until(ros, pub, make_msg, status, predicate, what, timeout=10.0):
+    """Publish ``make_msg()`` every poll until the newest ``servo/status`` satisfies ``predicate``."""
+    def attempt():
+        pub.publish(make_msg())
+        last = status.last
+        return last is not None and predicate(last)
+
+    ros.wait_until(attempt, timeout, f'servo/status to report {what}')
+
+
 def test_joint_jog_pose_arm_angle_rate_pause_and_invalid_input():
     with RosHarness() as ros:
         js, status = start(ros)
@@ -111,18 +121,27 @@ def test_joint_jog_pose_arm_angle_rate_pause_and_invalid_input():
         for p in (jog, tw, pose, rate):
             ros.wait_for_subscribers(p, 1, 30.0)
 
-        # Invalid input: refused with a status, the node keeps running.
-        bad = TwistStamped()
-        bad.header.frame_id = 'world'
-        bad.header.stamp = ros.node.get_clock().now().to_msg()
-        tw.publish(bad)
-        st = status.wait_for_message(lambda m: m.code == ServoStatus.INVALID_COMMAND, 10.0)
+        # Invalid input: refused with a status, the node keeps running. The command topics are
+        # best effort (a single sample can be lost before the subscription has matched), so each
+        # bad command is re-sent until the servo reports it.
+        def bad_frame():
+            m = TwistStamped()
+            m.header.frame_id = 'world'
+            m.header.stamp = ros.node.get_clock().now().to_msg()
+            return m
+
+        publish_until(ros, tw, bad_frame, status, lambda m: m.code == ServoStatus.INVALID_COMMAND, 'refusal')
+        st = status.last
         assert st.invalid_commands >= 1 and 'world' in st.message
-        nan = TwistStamped()
-        nan.header.stamp = ros.node.get_clock().now().to_msg()
-        nan.twist.linear.x = float('nan')
-        tw.publish(nan)
-        status.wait_for_message(lambda m: m.invalid_commands >= 2, 10.0)
+        refused = st.invalid_commands
+
+        def nan_twist():
+            m = TwistStamped()
+            m.header.stamp = ros.node.get_clock().now().to_msg()
+            m.twist.linear.x = float('nan')
+            return m
+
+        publish_until(ros, tw, nan_twist, status, lambda m: m.invalid_commands > refused, 'a NaN refusal')
 
         # Joint jog: pa10_e2 at 0.3 rad/s.
         q0 = q_now(js)
@@ -166,6 +185,6 @@ def test_joint_jog_pose_arm_angle_rate_pause_and_invalid_input():
         # Pause: refused motion while paused.
         cli = ros.client(SetBool, names.SERVO_PAUSE)
         assert ros.call(cli, SetBool.Request(data=True), 10.0).success
-        with Streamer(ros, tw, lambda: TwistStamped(header=bad.header.__class__(frame_id=names.BASE_FRAME))):
+        with Streamer(ros, tw, lambda: TwistStamped(header=Header(frame_id=names.BASE_FRAME))):
             status.wait_for_message(lambda m: m.code == ServoStatus.PAUSED, 10.0)
         assert ros.call(cli, SetBool.Request(data=False), 10.0).success
