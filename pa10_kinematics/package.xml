@@ -16,6 +16,8 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>pinocchio</exec_depend>
+  <!-- ruckig (Python bindings, used by the servo) comes from PyPI: see requirements/ at the repository root. -->
 
   <test_depend>python3-pytest</test_depend>
 
