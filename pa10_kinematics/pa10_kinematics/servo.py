@@ -143,13 +143,14 @@ class ServoCommand:
         if self.frame not in TWIST_FRAMES:
             raise InputError(f'unknown twist frame {self.frame!r}; expected one of {list(TWIST_FRAMES)}')
         tw = self.twist if isinstance(self.twist, np.ndarray) else np.asarray(self.twist, dtype=float)
-        # A sum is finite only if every element is (one call instead of isfinite + all).
-        if tw.shape != (6,) or not math.isfinite(float(tw.sum())):
+        # A sum is finite only if every element is (a Python sum over the list: cheaper than numpy's
+        # for 6 or 7 values, and the same left-to-right order).
+        if tw.shape != (6,) or not math.isfinite(sum(tw.tolist())):
             raise InputError(f'twist: expected 6 finite values, got {np.asarray(tw).tolist()}')
         jv = self.joint_velocity
         if not isinstance(jv, np.ndarray):
             jv = np.asarray(jv, dtype=float)
-        if jv.shape != (N_JOINTS,) or not math.isfinite(float(jv.sum())):
+        if jv.shape != (N_JOINTS,) or not math.isfinite(sum(jv.tolist())):
             raise InputError(f'joint_velocity: expected {N_JOINTS} finite values, got {jv.tolist()}')
         if not math.isfinite(self.arm_angle_rate):
             raise InputError(f'arm_angle_rate must be finite, got {self.arm_angle_rate!r}')
@@ -334,7 +335,18 @@ def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_dam
         ``σ_max |J⁺ v| / |v|`` (between 1 and κ; κ when ``v`` points along the weakest direction;
         1 for ``v = 0``).
     """
-    # One eigendecomposition, then few, larger numpy products; the 6- and 7-element vectors in floats.
+    qd, null, s_min, s_max, lam2, kappa_v = _dls(J, v, damping_threshold, max_damping, J_psi, psi_rate,
+                                                 arm_angle_damping)
+    if null_part is not None and J_psi is not None:
+        null_part[:] = null
+    return np.array(qd), s_min, s_max, lam2, kappa_v
+
+
+def _dls(J: np.ndarray, v: np.ndarray | Sequence[float], damping_threshold: float, max_damping: float,
+         J_psi: np.ndarray | None, psi_rate: float,
+         arm_angle_damping: float) -> tuple[list[float], list[float], float, float, float, float]:
+    """:func:`dls_velocity` with lists: ``(q̇, null-space part, σ_min, σ_max, λ², κ_v)``."""
+    # One eigendecomposition, then few, larger numpy products; the 6- and 7-vectors in floats.
     lam, V = _eigh(J @ J.T)
     lamL = lam.tolist()
     l_min, l_max = lamL[0], lamL[-1]
@@ -345,26 +357,24 @@ def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_dam
         lam2 = max_damping * max_damping * (1.0 - (s_min / damping_threshold) ** 2)
     inv = [1.0 / max(x + lam2, 1e-300) for x in lamL]
     vL = v.tolist() if isinstance(v, np.ndarray) else [float(x) for x in v]
-    aL = (V.T @ v).tolist()
-    vv = sum(x * x for x in vL)
+    aL = (vL @ V).tolist()
+    vv = sum([x * x for x in vL])
     kappa_v = 1.0
     if vv > 0.0:
-        t = l_max * sum(x * x / max(y, 1e-300) for x, y in zip(aL, lamL)) / vv
+        t = l_max * sum([x * x / max(y, 1e-300) for x, y in zip(aL, lamL)]) / vv
         kappa_v = math.sqrt(t if t > 1.0 else 1.0)
     if J_psi is None:
-        qd = J.T @ (V @ np.array([x * y for x, y in zip(inv, aL)]))
-        return qd, s_min, s_max, lam2, kappa_v
-    bL = (V.T @ (J @ J_psi)).tolist()
+        qd = ((V @ np.array([x * y for x, y in zip(inv, aL)])) @ J).tolist()
+        return qd, [0.0] * len(qd), s_min, s_max, lam2, kappa_v
+    bL = ((J @ J_psi) @ V).tolist()
     C = np.array(([x * y for x, y in zip(inv, aL)], [x * y for x, y in zip(inv, bL)]))
     qdL, ywL = ((C @ V.T) @ J).tolist()
     jpL = J_psi.tolist()
     w = [x - y for x, y in zip(jpL, ywL)]
-    m = sum(x * y for x, y in zip(jpL, w))
-    c = (psi_rate - sum(x * y for x, y in zip(jpL, qdL))) * m / (m * m + arm_angle_damping)
+    m = sum([x * y for x, y in zip(jpL, w)])
+    c = (psi_rate - sum([x * y for x, y in zip(jpL, qdL)])) * m / (m * m + arm_angle_damping)
     cw = [c * x for x in w]
-    if null_part is not None:
-        null_part[:] = cw
-    return np.array([x + y for x, y in zip(qdL, cw)]), s_min, s_max, lam2, kappa_v
+    return [x + y for x, y in zip(qdL, cw)], cw, s_min, s_max, lam2, kappa_v
 
 
 def _condition(J: np.ndarray) -> float:
@@ -374,27 +384,42 @@ def _condition(J: np.ndarray) -> float:
 
 def _rotation_error(Rd: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Angle-axis vector [rad] (base frame) that rotates ``R`` onto ``Rd``."""
-    Re = Rd @ R.T
-    v = np.array((Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]))
-    cos_t = max(-1.0, min(1.0, (Re[0, 0] + Re[1, 1] + Re[2, 2] - 1.0) * 0.5))
+    return np.array(_rotation_error_l(Rd, R))
+
+
+def _rotation_error_l(Rd: np.ndarray, R: np.ndarray) -> list[float]:
+    """:func:`_rotation_error` as a list, in floats (``Re = Rd Rᵀ`` written out)."""
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = Rd.tolist()
+    (d0, d1, d2), (e0, e1, e2), (f0, f1, f2) = R.tolist()
+    vx = (c0 * e0 + c1 * e1 + c2 * e2) - (b0 * f0 + b1 * f1 + b2 * f2)
+    vy = (a0 * f0 + a1 * f1 + a2 * f2) - (c0 * d0 + c1 * d1 + c2 * d2)
+    vz = (b0 * d0 + b1 * d1 + b2 * d2) - (a0 * e0 + a1 * e1 + a2 * e2)
+    tr = (a0 * d0 + a1 * d1 + a2 * d2) + (b0 * e0 + b1 * e1 + b2 * e2) + (c0 * f0 + c1 * f1 + c2 * f2)
+    cos_t = max(-1.0, min(1.0, (tr - 1.0) * 0.5))
     theta = math.acos(cos_t)
     if theta < 1e-6:
-        return 0.5 * v
+        return [0.5 * vx, 0.5 * vy, 0.5 * vz]
     if math.pi - theta < 1e-4:
         from pa10_kinematics.kinematics import rotation_error
 
-        return rotation_error(Rd, R)
-    return (theta / (2.0 * math.sin(theta))) * v
+        return np.asarray(rotation_error(Rd, R), dtype=float).tolist()
+    f = theta / (2.0 * math.sin(theta))
+    return [f * vx, f * vy, f * vz]
 
 
-def _exp_so3(w: np.ndarray) -> np.ndarray:
-    """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues)."""
-    th = math.sqrt(float(w @ w))
+def _exp_so3(w: np.ndarray | Sequence[float]) -> np.ndarray:
+    """Rotation matrix of the rotation vector ``w`` [rad] (Rodrigues), written out in floats."""
+    w0, w1, w2 = w.tolist() if isinstance(w, np.ndarray) else w
+    th = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
     if th < 1e-12:
         return np.eye(3)
-    k = w / th
-    K = np.array(((0.0, -k[2], k[1]), (k[2], 0.0, -k[0]), (-k[1], k[0], 0.0)))
-    return np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
+    k0, k1, k2 = w0 / th, w1 / th, w2 / th
+    s, c = math.sin(th), 1.0 - math.cos(th)
+    k01, k02, k12 = c * (k0 * k1), c * (k0 * k2), c * (k1 * k2)
+    s0, s1, s2 = s * k0, s * k1, s * k2
+    return np.array(((1.0 - c * (k1 * k1 + k2 * k2), k01 - s2, k02 + s1),
+                     (k01 + s2, 1.0 - c * (k0 * k0 + k2 * k2), k12 - s0),
+                     (k02 - s1, k12 + s0, 1.0 - c * (k0 * k0 + k1 * k1))))
 
 
 def _wrap(a: float) -> float:
@@ -601,23 +626,37 @@ class Servo:
         return out
 
     def _base_twist(self, command: ServoCommand, k: ServoKinematics) -> np.ndarray:
+        return np.array(self._base_twist_l(command, k))
+
+    def _base_twist_l(self, command: ServoCommand, k: ServoKinematics) -> list[float]:
+        """The commanded twist in the base frame, clipped to the max speeds, as 6 floats."""
         p = self.params
-        v = np.asarray(command.twist, dtype=float).copy()
+        tw = command.twist
+        v = tw.tolist() if isinstance(tw, np.ndarray) else [float(x) for x in tw]
         if command.frame == 'pa10_flange':
-            v[:3] = k.R @ v[:3]
-            v[3:] = k.R @ v[3:]
-        lin, ang = math.sqrt(float(v[:3] @ v[:3])), math.sqrt(float(v[3:] @ v[3:]))
+            (r0, r1, r2), (r3, r4, r5), (r6, r7, r8) = k.R.tolist()
+            v = [r0 * v[0] + r1 * v[1] + r2 * v[2], r3 * v[0] + r4 * v[1] + r5 * v[2],
+                 r6 * v[0] + r7 * v[1] + r8 * v[2],
+                 r0 * v[3] + r1 * v[4] + r2 * v[5], r3 * v[3] + r4 * v[4] + r5 * v[5],
+                 r6 * v[3] + r7 * v[4] + r8 * v[5]]
+        lin = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+        ang = math.sqrt(v[3] * v[3] + v[4] * v[4] + v[5] * v[5])
         if lin > p.max_linear_speed:
-            v[:3] *= p.max_linear_speed / lin
+            f = p.max_linear_speed / lin
+            v[0], v[1], v[2] = v[0] * f, v[1] * f, v[2] * f
         if ang > p.max_angular_speed:
-            v[3:] *= p.max_angular_speed / ang
+            f = p.max_angular_speed / ang
+            v[3], v[4], v[5] = v[3] * f, v[4] * f, v[5] * f
         return v
 
     def _step_normal(self, command: ServoCommand, kind: CommandKind, code: ServoCode, message: str,
                      psi_rate: float, h: float, now: float) -> ServoOutput:
+        # 7- and 6-vectors are Python lists of floats here: a numpy call on so small an array costs
+        # more than the arithmetic (the state that outlives the cycle stays in numpy arrays).
         p = self.params
         q = self.q
         assert q is not None
+        qL = q.tolist()
         k = servo_kinematics(q, self.model)
         cartesian = kind in (CommandKind.TWIST, CommandKind.ARM_ANGLE_RATE, CommandKind.NONE)
         if kind in (CommandKind.JOINT_JOG, CommandKind.POSE) or self._kind_prev in (CommandKind.JOINT_JOG,
@@ -625,13 +664,14 @@ class Servo:
             if kind is not self._kind_prev:
                 self._reset_reference()
         self._kind_prev = kind
-        v_ff = np.zeros(6)
-        v_cmd = v_ff
-        e_p, e_o = np.zeros(3), np.zeros(3)
-        task = np.zeros(6)
+        zero6 = [0.0] * 6
+        v_ff = zero6
+        v_cmd = zero6
+        e_p, e_o = [0.0] * 3, [0.0] * 3
+        task = zero6
         if cartesian:
             if kind is CommandKind.TWIST:
-                v_cmd = self._base_twist(command, k)
+                v_cmd = self._base_twist_l(command, k)
             if self._p_ref is None:
                 self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
                 # Shared until a command moves them apart (then each gets a new array).
@@ -640,39 +680,48 @@ class Servo:
             # The smoother follows the commanded twist plus a slow catch-up onto the commanded path
             # (the lag of its own ramps), so the reference is smooth and ends where the command ends.
             assert self._p_raw is not None and self._R_raw is not None
-            lag = np.zeros(6)
+            p_ref = self._p_ref.tolist()
             if self._p_raw is not self._p_ref:
-                lag[:3] = self._p_raw - self._p_ref
+                lag = [a - b for a, b in zip(self._p_raw.tolist(), p_ref)]
+            else:
+                lag = [0.0] * 3
             if self._R_raw is not self._R_ref:
-                lag[3:] = _rotation_error(self._R_raw, self._R_ref)
-            v_target = v_cmd + p.path_catch_up_gain * lag
-            v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or lag.any() else None, h)
-            e_p = self._p_ref - k.p
-            e_o = _rotation_error(self._R_ref, k.R)
-            if float(e_p @ e_p) > p.max_reference_error ** 2:
+                lag += _rotation_error_l(self._R_raw, self._R_ref)
+            else:
+                lag += [0.0] * 3
+            g = p.path_catch_up_gain
+            v_target = [a + g * b for a, b in zip(v_cmd, lag)]
+            v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or any(lag) else None, h)
+            e_p = [a - b for a, b in zip(p_ref, k.p.tolist())]
+            e_o = _rotation_error_l(self._R_ref, k.R)
+            if e_p[0] * e_p[0] + e_p[1] * e_p[1] + e_p[2] * e_p[2] > p.max_reference_error ** 2:
                 self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
                 self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
-                e_p, e_o = np.zeros(3), np.zeros(3)
+                e_p, e_o = [0.0] * 3, [0.0] * 3
                 message = message or 'pose reference restarted (error above max_reference_error)'
-            task[:3] = v_ff[:3] + p.position_gain * e_p
-            task[3:] = v_ff[3:] + p.orientation_gain * e_o
+            gp, go = p.position_gain, p.orientation_gain
+            task = [v_ff[0] + gp * e_p[0], v_ff[1] + gp * e_p[1], v_ff[2] + gp * e_p[2],
+                    v_ff[3] + go * e_o[0], v_ff[4] + go * e_o[1], v_ff[5] + go * e_o[2]]
         elif kind is CommandKind.POSE:
             T = np.asarray(command.pose, dtype=float)
-            e_p = T[:3, 3] - k.p
-            e_o = _rotation_error(T[:3, :3], k.R)
-            reached = (float(np.linalg.norm(e_p)) <= p.pose_linear_tolerance
-                       and float(np.linalg.norm(e_o)) <= p.pose_angular_tolerance)
+            e_p = (T[:3, 3] - k.p).tolist()
+            e_o = _rotation_error_l(T[:3, :3], k.R)
+            reached = (math.sqrt(sum(x * x for x in e_p)) <= p.pose_linear_tolerance
+                       and math.sqrt(sum(x * x for x in e_o)) <= p.pose_angular_tolerance)
             if reached:
                 message = message or 'pose target reached'
             else:
-                task[:3] = p.pose_gain * e_p
-                task[3:] = p.pose_gain * e_o
-                lin, ang = float(np.linalg.norm(task[:3])), float(np.linalg.norm(task[3:]))
+                g = p.pose_gain
+                tl, ta = [g * x for x in e_p], [g * x for x in e_o]
+                lin, ang = math.sqrt(sum(x * x for x in tl)), math.sqrt(sum(x * x for x in ta))
                 if lin > p.max_linear_speed:
-                    task[:3] *= p.max_linear_speed / lin
+                    f = p.max_linear_speed / lin
+                    tl = [x * f for x in tl]
                 if ang > p.max_angular_speed:
-                    task[3:] *= p.max_angular_speed / ang
+                    f = p.max_angular_speed / ang
+                    ta = [x * f for x in ta]
+                task = tl + ta
         # Arm angle reference.
         psi_target = math.nan
         use_psi = p.hold_arm_angle and k.psi_valid and kind is not CommandKind.JOINT_JOG
@@ -693,91 +742,106 @@ class Servo:
         kappa = math.nan
         lam2 = 0.0
         if kind is CommandKind.JOINT_JOG:
-            qd = np.asarray(command.joint_velocity, dtype=float).copy()
+            jv = command.joint_velocity
+            qd = jv.tolist() if isinstance(jv, np.ndarray) else [float(x) for x in jv]
             kappa = _condition(k.J)
             s_sing = 1.0
         else:
-            null = np.zeros(N_JOINTS)
-            qd, s_min, s_max, lam2, kappa_v = dls_velocity(k.J, task, p.damping_threshold, p.max_damping,
-                                                        k.J_psi if use_psi else None, psi_des, p.arm_angle_damping,
-                                                        null)
+            qd, null, s_min, s_max, lam2, kappa_v = _dls(k.J, task, p.damping_threshold, p.max_damping,
+                                                         k.J_psi if use_psi else None, psi_des,
+                                                         p.arm_angle_damping)
             if use_psi:
                 # The arm angle is the lower-priority task: where holding it would need more than a
                 # joint's speed limit, it yields (ψ drifts for a while) before the flange slows down.
-                alpha = self._null_yield(qd - null, null)
+                alpha = self._null_yield_l([a - b for a, b in zip(qd, null)], null)
                 if alpha < 1.0:
-                    qd = qd - (1.0 - alpha) * null
+                    f = 1.0 - alpha
+                    qd = [a - f * b for a, b in zip(qd, null)]
                     if code is ServoCode.OK:
                         message = f'arm-angle hold limited to {alpha:.0%} by joint speed limits'
             kappa = s_max / max(s_min, 1e-300)
             s_sing = 1.0
-            if kappa_v > p.singularity_lower and qd.any():
-                s_sing, code, message = self._singularity_scale(q, qd, kappa, kappa_v, code, message)
+            if kappa_v > p.singularity_lower and any(qd):
+                s_sing, code, message = self._singularity_scale(q, np.array(qd), kappa, kappa_v, code, message)
         # Joint limits and velocity limits (uniform scaling keeps the direction).
-        s_lim = self._limit_scale(q, qd * s_sing)
+        lo, hi, _slow, vmax, amax, jmax = self._lim_lists
+        s_lim = self._limit_scale_l(qL, [x * s_sing for x in qd])
         if s_lim < 1.0 and code is ServoCode.OK:
             code, message = ServoCode.JOINT_LIMIT, 'approaching a joint limit: slowing down'
-        qd_s = qd * (s_sing * s_lim)
-        peak = float((abs(qd_s) / self._v_max).max())
+        f = s_sing * s_lim
+        peak = max([abs(x * f) / y for x, y in zip(qd, vmax)])
         s_vel = 1.0 / peak if peak > 1.0 else 1.0
         scale = s_sing * s_lim * s_vel
-        target = qd * scale
+        target = [x * scale for x in qd]
         # Jerk-limited smoothing: the commanded joint state follows the target velocity.
-        a_direct = (target - self.qd) / h
-        if (abs(a_direct) <= self._a_max).all() and (abs(a_direct - self.qdd) <= self._j_max * h).all():
+        qd_cur, qdd_cur = self.qd.tolist(), self.qdd.tolist()
+        a_direct = [(a - b) / h for a, b in zip(target, qd_cur)]
+        direct = True
+        for a, b, am, jm in zip(a_direct, qdd_cur, amax, jmax):
+            if not (abs(a) <= am and abs(a - b) <= jm * h):
+                direct = False
+                break
+        if direct:
             # The target is reachable within the acceleration and jerk limits in this cycle: take it
             # (ruckig would add a lag of a few cycles to every smooth change, joint by joint).
             qd_next = target
-            q_next = q + 0.5 * h * (self.qd + qd_next)
+            hh = 0.5 * h
+            q_next = [a + hh * (b + c) for a, b, c in zip(qL, qd_cur, qd_next)]
             qdd_next = a_direct
         else:
-            q_next, qd_next, qdd_next = self._ruckig_step(q, target, h)
+            qn, qdn, qddn = self._ruckig_step(q, np.array(target), h)
+            q_next, qd_next, qdd_next = qn.tolist(), qdn.tolist(), qddn.tolist()
         # Last resort: never command past the stop points.
-        if (q_next > self._stop_hi).any() or (q_next < self._stop_lo).any():
-            over = (q_next > self._stop_hi) & (qd_next > 0) | (q_next < self._stop_lo) & (qd_next < 0)
-        else:
-            over = None
-        if over is not None and over.any():
-            q_next = np.where(over, np.clip(q_next, self._stop_lo, self._stop_hi), q_next)
-            qd_next = np.where(over, 0.0, qd_next)
-            qdd_next = np.where(over, 0.0, qdd_next)
-            if code is ServoCode.OK:
-                code, message = ServoCode.JOINT_LIMIT, 'joint at its stop point'
-        v_mean = (q_next - q) / h
-        self.q, self.qd, self.qdd = q_next, qd_next, qdd_next
-        self._history.append((now + h, q_next))
+        stopped = False
+        for i in range(N_JOINTS):
+            x = q_next[i]
+            if (x > hi[i] and qd_next[i] > 0) or (x < lo[i] and qd_next[i] < 0):
+                q_next[i] = min(max(x, lo[i]), hi[i])
+                qd_next[i] = 0.0
+                qdd_next[i] = 0.0
+                stopped = True
+        if stopped and code is ServoCode.OK:
+            code, message = ServoCode.JOINT_LIMIT, 'joint at its stop point'
+        v_mean = [(a - b) / h for a, b in zip(q_next, qL)]
+        q_arr = np.array(q_next)
+        self.q, self.qd, self.qdd = q_arr, np.array(qd_next), np.array(qdd_next)
+        self._history.append((now + h, q_arr))
         if len(self._history) > HISTORY_LENGTH:
             del self._history[0]
-        v_out = v_mean
         if self._track is not None and p.tracking_gain > 0.0:
-            v_out = np.minimum(np.maximum(v_mean + p.tracking_gain * self._track, -self._v_max), self._v_max)
+            v_out = np.minimum(np.maximum(np.array(v_mean) + p.tracking_gain * self._track, -self._v_max),
+                               self._v_max)
+        else:
+            v_out = np.array(v_mean)
         # Advance the references with the scaled feed-forward.
         if cartesian and self._p_ref is not None and self._R_ref is not None:
-            if v_cmd[:3].any():
-                self._p_raw = self._p_raw + (scale * h) * v_cmd[:3]
-            if v_cmd[3:].any():
-                self._R_raw = _exp_so3((scale * h) * v_cmd[3:]) @ self._R_raw
-            if v_ff[:3].any():
-                self._p_ref = self._p_ref + (scale * h) * v_ff[:3]
-            if v_ff[3:].any():
-                self._R_ref = _exp_so3((scale * h) * v_ff[3:]) @ self._R_ref
+            f = scale * h
+            if any(v_cmd[:3]):
+                self._p_raw = np.array([a + f * b for a, b in zip(self._p_raw.tolist(), v_cmd[:3])])
+            if any(v_cmd[3:]):
+                self._R_raw = _exp_so3([f * x for x in v_cmd[3:]]) @ self._R_raw
+            if any(v_ff[:3]):
+                self._p_ref = np.array([a + f * b for a, b in zip(self._p_ref.tolist(), v_ff[:3])])
+            if any(v_ff[3:]):
+                self._R_ref = _exp_so3([f * x for x in v_ff[3:]]) @ self._R_ref
             if scale < 1.0 - 1e-9 or lam2 > 0.0:
                 # Decelerated, halted or damped: the arm cannot follow the command, so the reference
                 # follows the arm (no error builds up that would later push into the singularity
                 # or the limit).
-                v_now = k.J @ v_mean
-                self._p_ref = k.p + h * v_now[:3]
-                self._R_ref = _exp_so3(h * v_now[3:]) @ k.R
+                v_now = (k.J @ np.array(v_mean)).tolist()
+                self._p_ref = np.array([a + h * b for a, b in zip(k.p.tolist(), v_now[:3])])
+                self._R_ref = _exp_so3([h * x for x in v_now[3:]]) @ k.R
                 self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 if scale <= 0.0:  # halted: a new command ramps up from rest
                     self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
         if use_psi and self._psi_ref is not None and psi_rate != 0.0:
             self._psi_ref = _wrap(self._psi_ref + scale * h * psi_rate)
-        moving = bool(max(float(abs(qd_next).max()), float(abs(target).max())) > MOVING_THRESHOLD)
+        moving = max(max([abs(x) for x in qd_next]), max([abs(x) for x in target])) > MOVING_THRESHOLD
         if code is ServoCode.OK and not message:
             message = 'ok' if kind is not CommandKind.NONE else 'holding'
-        out_s = ServoOutput(q_next.copy(), v_out, qdd_next.copy(), code, message, kind.value, kappa, k.psi,
-                            psi_target, scale, math.sqrt(float(e_p @ e_p)), math.sqrt(float(e_o @ e_o)), moving)
+        out_s = ServoOutput(np.array(q_next), v_out, np.array(qdd_next), code, message, kind.value, kappa, k.psi,
+                            psi_target, scale, math.sqrt(e_p[0] * e_p[0] + e_p[1] * e_p[1] + e_p[2] * e_p[2]),
+                            math.sqrt(e_o[0] * e_o[0] + e_o[1] * e_o[1] + e_o[2] * e_o[2]), moving)
         self.last = out_s
         return out_s
 
@@ -823,13 +887,13 @@ class Servo:
             self._psi_rate = [0.0, 0.0]
         return out.new_position[0] / h
 
-    def _smooth_twist(self, v: np.ndarray | None, h: float) -> np.ndarray:
+    def _smooth_twist(self, v: Sequence[float] | None, h: float) -> list[float]:
         """Jerk-limited ramp of the commanded twist (``None``: ramp to rest); returns the mean over ``h``."""
         if v is None and not any(self._twist) and not any(self._twist_acc):  # at rest: nothing to smooth
-            return np.zeros(6)
-        target = [0.0] * 6 if v is None else v.tolist()
+            return [0.0] * 6
+        target = [0.0] * 6 if v is None else (v.tolist() if isinstance(v, np.ndarray) else list(v))
         if target == self._twist and not any(self._twist_acc):  # steady: the ramp is at its target
-            return np.array(target)
+            return target
         inp, out = self._cinp, self._cout
         if self._cotg.delta_time != h:
             self._cotg.delta_time = h
@@ -841,12 +905,12 @@ class Servo:
             self._cotg.update(inp, out)
         except RuckigError:  # numerically degenerate input: take the target at once
             self._twist, self._twist_acc = list(inp.target_velocity), [0.0] * 6
-            return np.array(self._twist)
+            return list(self._twist)
         self._twist = list(out.new_velocity)
         self._twist_acc = list(out.new_acceleration)
         if v is None and max(abs(x) for x in self._twist) < 1e-12:
             self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
-        return np.array(out.new_position) / h
+        return [x / h for x in out.new_position]
 
     def _singularity_scale(self, q: np.ndarray, qd: np.ndarray, kappa: float, kappa_v: float,
                            code: ServoCode, message: str) -> tuple[float, ServoCode, str]:
@@ -871,17 +935,20 @@ class Servo:
 
     def _null_yield(self, task: np.ndarray, null: np.ndarray) -> float:
         """Largest α ∈ [0, 1] with |task + α null| within the velocity limits (where task alone is)."""
-        total = abs(task + null)
-        if (total <= self._v_max).all():
+        return self._null_yield_l(np.asarray(task, dtype=float).tolist(), np.asarray(null, dtype=float).tolist())
+
+    def _null_yield_l(self, task: list[float], null: list[float]) -> float:
+        """:meth:`_null_yield` over lists of floats."""
+        vmax = self._lim_lists[3]
+        over = [i for i in range(N_JOINTS) if abs(task[i] + null[i]) > vmax[i]]
+        if not over:
             return 1.0
-        room_hi = self._v_max - task
-        room_lo = -self._v_max - task
         alpha = 1.0
-        for i in np.flatnonzero(total > self._v_max).tolist():
-            b = float(null[i])
-            if abs(float(task[i])) >= self._v_max[i] or b == 0.0:
+        for i in over:
+            b = null[i]
+            if abs(task[i]) >= vmax[i] or b == 0.0:
                 continue
-            bound = float(room_hi[i]) / b if b > 0.0 else float(room_lo[i]) / b
+            bound = (vmax[i] - task[i]) / b if b > 0.0 else (-vmax[i] - task[i]) / b
             alpha = min(alpha, max(bound, 0.0))
         return alpha
 
@@ -895,19 +962,23 @@ class Servo:
         smoothing can follow, so the stop point is never overrun. Scalar code: 7 joints are cheaper
         in floats than in numpy calls.
         """
+        return self._limit_scale_l(np.asarray(q, dtype=float).tolist(), np.asarray(qd, dtype=float).tolist())
+
+    def _limit_scale_l(self, q: list[float], qd: list[float]) -> float:
+        """:meth:`_limit_scale` over lists of floats."""
         scale = 1.0
         lo, hi, slow, vmax, amax, jmax = self._lim_lists
-        qd_cur = self.qd
-        for i, v in enumerate(qd.tolist()):
+        qd_cur = self.qd.tolist()
+        for i, v in enumerate(qd):
             if v == 0.0:
                 continue
-            d = hi[i] - float(q[i]) if v > 0.0 else float(q[i]) - lo[i]
+            d = hi[i] - q[i] if v > 0.0 else q[i] - lo[i]
             if d < 0.0:
                 d = 0.0
             speed = abs(v)
             a = 0.5 * amax[i]
             allowed = vmax[i] * d / slow[i] if d < slow[i] else vmax[i]
-            rest = d - abs(float(qd_cur[i])) * a / jmax[i]
+            rest = d - abs(qd_cur[i]) * a / jmax[i]
             brake = math.sqrt(2.0 * a * rest) if rest > 0.0 else 0.0
             tail = d * 0.5 * jmax[i] / amax[i]
             allowed = min(allowed, brake, tail)
