@@ -504,6 +504,9 @@ class Servo:
         self._slow = np.maximum(np.asarray(p.joint_limit_slowdown, dtype=float), 1e-9)
         self._lim_lists = tuple(x.tolist() for x in (self._stop_lo, self._stop_hi, self._slow, self._v_max,
                                                      self._a_max, self._j_max))
+        # Per joint: stop points, slow-down zone, limits and half the acceleration limit (_limit_scale_l).
+        self._lim_joints = tuple(zip(*(self._lim_lists[:4] + ([0.5 * x for x in self._lim_lists[4]],)
+                                       + self._lim_lists[4:])))
 
     def _reset_reference(self) -> None:
         self._p_ref: np.ndarray | None = None
@@ -967,20 +970,17 @@ class Servo:
     def _limit_scale_l(self, q: list[float], qd: list[float]) -> float:
         """:meth:`_limit_scale` over lists of floats."""
         scale = 1.0
-        lo, hi, slow, vmax, amax, jmax = self._lim_lists
-        qd_cur = self.qd.tolist()
-        for i, v in enumerate(qd):
+        for v, x, c, (lo, hi, slow, vmax, a, amax, jmax) in zip(qd, q, self.qd.tolist(), self._lim_joints):
             if v == 0.0:
                 continue
-            d = hi[i] - q[i] if v > 0.0 else q[i] - lo[i]
+            d = hi - x if v > 0.0 else x - lo
             if d < 0.0:
                 d = 0.0
             speed = abs(v)
-            a = 0.5 * amax[i]
-            allowed = vmax[i] * d / slow[i] if d < slow[i] else vmax[i]
-            rest = d - abs(qd_cur[i]) * a / jmax[i]
+            allowed = vmax * d / slow if d < slow else vmax
+            rest = d - abs(c) * a / jmax
             brake = math.sqrt(2.0 * a * rest) if rest > 0.0 else 0.0
-            tail = d * 0.5 * jmax[i] / amax[i]
+            tail = d * 0.5 * jmax / amax
             allowed = min(allowed, brake, tail)
             if allowed < speed * scale:
                 scale = allowed / speed
