@@ -112,6 +112,41 @@ def test_dls_null_space_term_sets_arm_angle_rate_without_moving_the_flange():
     assert abs(k.J_psi @ qd - 0.3) < 1e-9
 
 
+def test_scalar_helpers_match_their_matrix_definitions():
+    """The float-only rewrites of the per-cycle helpers equal the numpy formulas they replace."""
+    from pa10_kinematics.kinematics import rotation_error
+    from pa10_kinematics.servo import _exp_so3, _rotation_error
+
+    rng = np.random.default_rng(7)
+    for scale in (1e-9, 1e-3, 1.0, 3.1):
+        w = rng.normal(size=3)
+        w *= scale / np.linalg.norm(w)
+        th = np.linalg.norm(w)
+        K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]]) / th
+        R_ref = np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
+        E = _exp_so3(w)
+        assert np.allclose(E, R_ref, atol=1e-14) and np.allclose(_exp_so3(list(w)), E, atol=0.0)
+        R = _exp_so3(rng.normal(size=3))
+        assert np.allclose(_rotation_error(E @ R, R), w, atol=1e-9)
+        assert np.allclose(_rotation_error(E @ R, R), rotation_error(E @ R, R), atol=1e-9)
+    assert np.array_equal(_exp_so3(np.zeros(3)), np.eye(3))
+
+
+def test_dls_matches_the_damped_formula_near_a_singularity():
+    q = start_pose()
+    q[3] = 1e-3  # elbow almost stretched: σ_min below the damping threshold
+    J = jacobian(q, M)
+    v = np.array([0.01, -0.02, 0.03, 0.1, 0.0, -0.1])
+    part = np.zeros(7)
+    qd, s_min, s_max, lam2, kappa_v = dls_velocity(J, v, 0.02, 0.02, None, 0.0, 1e-6, part)
+    sv = np.linalg.svd(J, compute_uv=False)
+    assert math.isclose(s_min, sv[-1], rel_tol=1e-6) and math.isclose(s_max, sv[0], rel_tol=1e-9)
+    assert lam2 > 0.0 and np.array_equal(part, np.zeros(7))
+    assert np.allclose(qd, J.T @ np.linalg.solve(J @ J.T + lam2 * np.eye(6), v), atol=1e-9)
+    assert math.isclose(kappa_v, math.sqrt(max(sv[0] ** 2 * float(v @ np.linalg.solve(J @ J.T, v)) / (v @ v), 1.0)),
+                        rel_tol=1e-6)
+
+
 # --- inputs move the flange as commanded ---------------------------------------------------------
 
 def test_twist_in_base_frame_moves_the_flange_along_the_command():
