@@ -40,7 +40,7 @@ MISSED_REPLIES_FAULT = 3
 
 #: A position stream is extrapolated for at most this many of its own intervals after the latest
 #: sample (rides out a late sample or a stalled cycle; after the stream's end the arm overshoots
-#: along the tangent by at most that long, then stops jerk-limited and returns).
+#: along the tangent by at most that long, then returns jerk-limited to the last sample and holds).
 STREAM_HORIZON_INTERVALS = 5.0
 
 
@@ -420,9 +420,10 @@ class Controller:
 
         ``q_ref = q_k + v_k (now − t_k)``, ``q̇_ref = v_k`` for at most
         :data:`STREAM_HORIZON_INTERVALS` stream intervals (and at most ``command_timeout``) after the
-        sample; then the stream has ended and the jerk-limited generator stops the arm where the
-        extrapolation got to. The generator's state is kept equal to the stream reference, so that
-        the stop (or a later single target) starts smoothly from it.
+        sample; then the stream has ended and the jerk-limited generator brings the arm back to the
+        stream's last sample, the last position commanded, and holds it there. The generator's state
+        is kept equal to the stream reference, so that the return (or a later single target) starts
+        smoothly from it.
 
         Returns:
             ``(q_ref, qd_ref)``, or ``None`` when the generator takes over.
@@ -430,10 +431,10 @@ class Controller:
         t_cmd, base, v, horizon = self._pos_follow  # type: ignore[misc]
         age = now - t_cmd
         if age > horizon:
-            # no new sample within the horizon: stop (jerk-limited, from the current reference
-            # state) where the extrapolation has got to
+            # No new sample within the horizon: the stream has ended. Return (jerk-limited, from the
+            # extrapolated reference state) to the last commanded position and hold it.
             self._pos_follow = None
-            self.gen.set_target(self.gen.q)
+            self.gen.set_target(self._pos_target)
             return None
         q_ref = base + v * max(age, 0.0)
         q_ref, _ = safety.clamp_positions(q_ref, self.q_min, self.q_max, self.config.limit_margin)

@@ -151,9 +151,8 @@ def test_position_stream_is_followed_without_stopping_at_each_sample():
                 speeds.append(s.velocity[0] - amp * w * np.cos(w * t))
     assert np.max(np.abs(errs)) < 5e-3  # follows the stream with no sample lag (10 ms ~ 9 mrad)
     assert np.max(np.abs(speeds)) < 0.1  # [rad/s] smooth: no stop-and-go at the samples
-    last = target[0]
-    for _ in range(500):  # the stream ends: stop (after the extrapolation horizon) and return to it
-        t += DT
+    for _ in range(1000):  # the stream ends: past the extrapolation horizon the arm returns to
+        t += DT  # the last sample, the last position commanded, and holds it
         s = loop.step(DT, int(t * 1e9)).state
-    assert abs(s.velocity[0]) < 1e-3
-    assert s.position[0] == pytest.approx(last, abs=0.06)
+    assert np.max(np.abs(s.velocity)) < 1e-3
+    np.testing.assert_allclose(s.position, target, atol=1e-3)
