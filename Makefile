@@ -31,8 +31,12 @@ install/.pa10-built: $(STAMP) $(SOURCES) colcon.meta
 demo: build
 	$(WITH_ENV) python scripts/demo.py
 
+# The summary line is printed again last: the ruckig binding (nanobind) reports "leaked instances"
+# at interpreter exit, after pytest's own summary.
 test: build
-	$(WITH_ENV) python -P -m pytest $(PYTEST_ARGS)
+	@mkdir -p log
+	set -o pipefail; $(WITH_ENV) python -P -m pytest $(PYTEST_ARGS) 2>&1 | tee log/pytest.log; status=$$?; \
+		grep -E '^=+ .*(passed|failed|error|no tests ran).* =+$$' log/pytest.log | tail -n 1; exit $$status
 
 unit: build
 	$(WITH_ENV) python -P -m pytest -m 'not integration' $(PYTEST_ARGS)

@@ -15,3 +15,4 @@ import pa10_teleop  # noqa: F401
 
 # Nothing in the tests may leave this machine.
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+

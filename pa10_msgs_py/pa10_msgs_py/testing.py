@@ -379,6 +379,12 @@ class RosHarness:
             self._thread.join(timeout=5.0)
         if self.context is not None:
             rclpy.try_shutdown(context=self.context)
+        # Drop the references: a destroyed in-process node must not outlive its test (its native
+        # members would otherwise live until interpreter exit).
+        self.nodes.clear()
+        self.node = None
+        self.executor = None
+        self._thread = None
         self._stack.close()
         if failures and exc is None:
             raise AssertionError('process(es) exited with an error:\n' + '\n'.join(failures))
