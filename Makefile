@@ -36,7 +36,7 @@ demo: build
 test: build
 	@mkdir -p log
 	set -o pipefail; $(WITH_ENV) python -P -m pytest $(PYTEST_ARGS) 2>&1 | tee log/pytest.log; status=$$?; \
-		grep -E '^=+ .*(passed|failed|error|no tests ran).* =+$$' log/pytest.log | tail -n 1; exit $$status
+		echo; grep -E '^=+ .*(passed|failed|error|no tests ran).* =+$$' log/pytest.log | tail -n 1; exit $$status
 
 unit: build
 	$(WITH_ENV) python -P -m pytest -m 'not integration' $(PYTEST_ARGS)
