@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from pa10_kinematics.errors import InputError
+from pa10_kinematics.kinematics import check_q
 from pa10_kinematics.model import N_JOINTS, Pa10Model, default_model
 
 #: The thesis's E4 profile (pa10_model.md 7.3, thesis_experiments.md E4): displacement of every
@@ -82,15 +83,8 @@ def _limits(name: str, value: object, default: np.ndarray) -> np.ndarray:
 
 
 def _check_joint_vector(v: object, name: str) -> np.ndarray:
-    try:
-        arr = np.asarray(v, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f'{name}: expected 7 numbers, got {v!r}') from exc
-    if arr.shape != (N_JOINTS,):
-        raise InputError(f'{name}: expected shape (7,), got {arr.shape}')
-    if not np.all(np.isfinite(arr)):
-        raise InputError(f'{name}: non-finite value at index {np.flatnonzero(~np.isfinite(arr)).tolist()}')
-    return arr
+    """A finite ``(7,)`` vector, or :class:`InputError` (the kinematics package's one check)."""
+    return check_q(v, name)
 
 
 def point_to_point(

@@ -170,18 +170,26 @@ class DriverNode(Node):
         except CommandRefused as exc:
             self.get_logger().warning(f'command refused: {exc}', throttle_duration_sec=1.0)
 
-    def _joint_command(self, msg: JointState, field: str, fn, timed: bool, **kwargs: Any) -> None:
+    def _parse(self, msg: JointState, field: str):
+        """``(idx, values)`` of a joint command, or ``None`` after refusing it (logged, counted)."""
         try:
             idx, vals = joint_field(msg, field, self.joint_names)
         except MessageError as exc:
             self._reject(f'{field} command: {exc}')
-            return
+            return None
         except Exception as exc:  # noqa: BLE001 - a client's message must never end the node
             self._reject(f'{field} command: {type(exc).__name__}: {exc}')
-            return
+            return None
         if len(idx) == 0:
             self._reject(f'{field} command: no joints')
+            return None
+        return idx, vals
+
+    def _joint_command(self, msg: JointState, field: str, fn, timed: bool, **kwargs: Any) -> None:
+        parsed = self._parse(msg, field)
+        if parsed is None:
             return
+        idx, vals = parsed
         if timed:
             self._store(fn, idx, vals, time.monotonic(), **kwargs)
         else:
@@ -197,18 +205,9 @@ class DriverNode(Node):
             latency = time.time() - stamp
             if 0.0 <= latency <= self.controller.config.command_timeout:
                 now -= latency
-        try:
-            idx, vals = joint_field(msg, 'position', self.joint_names)
-        except MessageError as exc:
-            self._reject(f'position command: {exc}')
-            return
-        except Exception as exc:  # noqa: BLE001 - a client's message must never end the node
-            self._reject(f'position command: {type(exc).__name__}: {exc}')
-            return
-        if len(idx) == 0:
-            self._reject('position command: no joints')
-            return
-        self._store(Controller.command_position, idx, vals, now, stamp=stamp)
+        parsed = self._parse(msg, 'position')
+        if parsed is not None:
+            self._store(Controller.command_position, *parsed, now, stamp=stamp)
 
     def _on_velocity(self, msg: JointState) -> None:
         self._joint_command(msg, 'velocity', Controller.command_velocity, timed=True)
