@@ -14,12 +14,14 @@ from __future__ import annotations
 import signal
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+
+from pa10_msgs_py.params import Param, markdown_table
 
 #: How often the spin loop looks at the stop flag [s].
 STOP_POLL_PERIOD = 0.1
@@ -27,7 +29,8 @@ STOP_POLL_PERIOD = 0.1
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
              executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
-             startup_errors: tuple[type[BaseException], ...] = (ValueError,)) -> int:
+             startup_errors: tuple[type[BaseException], ...] = (ValueError,),
+             schema: Sequence[Param] | None = None) -> int:
     """Run one node until SIGINT or SIGTERM and return the process exit status.
 
     Args:
@@ -36,10 +39,15 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         executor_factory: The executor to spin with.
         startup_errors: Exceptions of ``make_node`` that mean "cannot start with this
             configuration": printed as one line, exit status 1 (anything else propagates).
+        schema: The node's parameter table; with ``--params-md`` among the arguments it is
+            printed as Markdown and nothing is started.
 
     Returns:
         0 after a signal or an external shutdown, 1 when the node could not start.
     """
+    if schema is not None and '--params-md' in (sys.argv if args is None else args):
+        print(markdown_table(schema))
+        return 0
     stop = threading.Event()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}

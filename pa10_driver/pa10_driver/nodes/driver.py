@@ -358,7 +358,7 @@ def _executor():
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run pa10_driver driver``."""
-    return run_node(DriverNode, args, _executor, startup_errors=(BackendError, ValueError))
+    return run_node(DriverNode, args, _executor, startup_errors=(BackendError, ValueError), schema=SCHEMA)
 
 
 if __name__ == '__main__':

@@ -473,13 +473,7 @@ class ComputedTorqueNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node (``ros2 run pa10_dynamics computed_torque``); exits 0 on Ctrl-C."""
-    argv = sys.argv if args is None else args
-    if '--params-md' in argv:
-        from pa10_msgs_py.params import markdown_table
-
-        print(markdown_table(SCHEMA))
-        return 0
-    return run_node(ComputedTorqueNode, args)
+    return run_node(ComputedTorqueNode, args, schema=SCHEMA)
 
 
 if __name__ == '__main__':

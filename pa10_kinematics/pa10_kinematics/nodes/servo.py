@@ -383,14 +383,7 @@ class ServoNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the servo node until SIGINT (style.md item 4)."""
-    if args is None:
-        args = sys.argv
-    if '--params-md' in args:
-        from pa10_msgs_py.params import markdown_table
-
-        print(markdown_table(SCHEMA))
-        return 0
-    return run_node(ServoNode, args, lambda: MultiThreadedExecutor(num_threads=2))
+    return run_node(ServoNode, args, lambda: MultiThreadedExecutor(num_threads=2), schema=SCHEMA)
 
 
 if __name__ == '__main__':

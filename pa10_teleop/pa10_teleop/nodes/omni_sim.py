@@ -66,7 +66,7 @@ class OmniSim(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the simulated Omni until SIGINT or SIGTERM."""
-    return run_node(OmniSim, args)
+    return run_node(OmniSim, args, schema=SCHEMA)
 
 
 if __name__ == '__main__':
