@@ -3,9 +3,10 @@
 
 Measures, in one run:
 
-* **servo-loop period jitter in the driver process**: the ``driver`` executable (sim backend,
-  default parameters: joint_states at 500 Hz published from the loop thread) started as ``ros2 run``
-  would, moving in VELOCITY mode on a 100 Hz command stream from this process; the figures are the
+* **servo-loop period jitter of the driver**: the ``driver`` executable (sim backend, joint_states
+  at 500 Hz) started as ``ros2 run`` would, moving in VELOCITY mode on a 100 Hz command stream from
+  this process, twice: with the loop in its own process (``loop_process`` true, the default) and,
+  as the peer, on a thread of the driver process (``loop_process`` false); the figures are the
   loop's own statistics from ``driver_state`` at the end (median is not in the message: mean, p99,
   max, missed cycles, longest run of consecutive misses, compute time);
 * **joint_states latency** to a subscriber in this (another) process: receive time − header stamp
@@ -56,7 +57,7 @@ def bare_loop(seconds: float, freeze_gc: bool, priority: int = 0) -> dict:
             'compute_mean_ms': s.compute_mean * 1e3}
 
 
-def driver_process(seconds: float, priority: int = 0) -> tuple[dict, dict]:
+def driver_process(seconds: float, priority: int = 0, loop_process: bool = True) -> tuple[dict, dict]:
     """Run the driver executable; return (loop statistics from driver_state, joint_states latency)."""
     from sensor_msgs.msg import JointState
 
@@ -76,7 +77,7 @@ def driver_process(seconds: float, priority: int = 0) -> tuple[dict, dict]:
 
         ros.node.create_subscription(JointState, names.JOINT_STATES, on_js, names.STATE_RECORD_QOS)
         states = ros.collect(names.DRIVER_STATE, DriverState, keep=5)
-        ros.run('pa10_driver', 'driver', parameters={'realtime_priority': priority})
+        ros.run('pa10_driver', 'driver', parameters={'realtime_priority': priority, 'loop_process': loop_process})
         states.wait_for_count(1, 60.0)
         ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.VELOCITY), 30.0)
         pub = ros.publisher(names.COMMAND_VELOCITY, JointState, names.COMMAND_PUB_QOS)
@@ -119,23 +120,28 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     load = os.getloadavg()
     print(f'load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores')
-    loop, lat = driver_process(args.seconds, args.realtime_priority)
+    runs = {where: driver_process(args.seconds, args.realtime_priority, where == 'loop process')
+            for where in ('loop process', 'driver thread')}
     bare = {f'gc_freeze={fz}': bare_loop(args.bare_seconds, fz, args.realtime_priority) for fz in (True, False)}
-    print(f'\nservo loop, 2 ms, sim backend, inside the driver process ({args.seconds:.0f} s, VELOCITY stream, '
+    print(f'\nservo loop, 2 ms, sim backend, driver executable ({args.seconds:.0f} s each, VELOCITY stream, '
           f'realtime_priority {args.realtime_priority}):')
-    print(f'  cycles/s {loop["cycles_per_s"]:.1f}  period mean {loop["period_mean_ms"]:.3f} ms  '
-          f'p99 {loop["period_p99_ms"]:.3f} ms  max {loop["period_max_ms"]:.2f} ms  '
-          f'missed {loop["missed_cycles"]}  longest run {loop["max_consecutive_missed"]}  '
-          f'compute mean {loop["compute_mean_ms"]:.3f} ms')
-    print(f'joint_states to another process: {lat["messages"]} messages, {lat["rate_hz"]:.1f} Hz, latency '
-          f'median {lat["median_ms"]:.3f} ms  p99 {lat["p99_ms"]:.3f} ms  max {lat["max_ms"]:.2f} ms')
+    print('  loop in          cycles/s  mean ms  p99 ms   max ms  missed  longest run  compute ms')
+    for where, (loop, _) in runs.items():
+        print(f'  {where:<15} {loop["cycles_per_s"]:8.1f} {loop["period_mean_ms"]:8.3f} {loop["period_p99_ms"]:7.3f} '
+              f'{loop["period_max_ms"]:8.2f} {loop["missed_cycles"]:7d} {loop["max_consecutive_missed"]:12d} '
+              f'{loop["compute_mean_ms"]:11.3f}')
+    print('joint_states to another process:')
+    for where, (_, lat) in runs.items():
+        print(f'  loop in {where:<15} {lat["messages"]} messages, {lat["rate_hz"]:.1f} Hz, latency '
+              f'median {lat["median_ms"]:.3f} ms  p99 {lat["p99_ms"]:.3f} ms  max {lat["max_ms"]:.2f} ms')
     print(f'\npeer: the bare loop without ROS ({args.bare_seconds:.0f} s each, HOLD, brakes released):')
     print('  variant            median ms  p99 ms   max ms   missed  longest run  compute ms')
     for k, b in bare.items():
         print(f'  {k:<18} {b["period_median_ms"]:9.3f} {b["period_p99_ms"]:7.3f} {b["period_max_ms"]:8.2f} '
               f'{b["missed_cycles"]:8d} {b["max_consecutive_missed"]:12d} {b["compute_mean_ms"]:11.3f}')
-    out = {'load_average': load, 'realtime_priority': args.realtime_priority, 'driver_loop': loop,
-           'joint_states_latency': lat, 'bare_loop': bare,
+    out = {'load_average': load, 'realtime_priority': args.realtime_priority,
+           'driver_loop': {k: v[0] for k, v in runs.items()},
+           'joint_states_latency': {k: v[1] for k, v in runs.items()}, 'bare_loop': bare,
            'seconds': args.seconds, 'bare_seconds': args.bare_seconds}
     os.makedirs(os.path.join(os.path.dirname(os.path.abspath(__file__)), 'results'), exist_ok=True)
     path = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'results', 'bench_driver.json')

@@ -253,7 +253,8 @@ def test_parameter_surface_in_process():
 
         assert set_('command_timeout', 0.25).successful
         assert node.get_parameter('command_timeout').value == 0.25
-        ros.wait_until(lambda: node.controller.config.command_timeout == 0.25, WAIT, 'the live change applied')
+        ros.wait_until(lambda: node.loop.status().controller.config.command_timeout == 0.25, WAIT,
+                       'the live change applied')
         assert not set_('command_timeout', 100.0).successful  # out of range
         assert not set_('cycle_period', 0.001).successful  # read-only
         assert node.loop.running

@@ -90,6 +90,34 @@ class CommandRefused(ValueError):
     """A command or request the driver refuses; ``reason`` says why."""
 
 
+@dataclasses.dataclass(frozen=True)
+class ControllerStatus:
+    """A copy of the controller's state for reporting (``DriverState`` fields of the same names).
+
+    Attributes:
+        mode: The mode in force (:class:`Mode` value).
+        requested_mode: The mode requested for the next cycle, else ``mode``.
+        enabled: Servo power on and brakes released (no latch).
+        estop_latched, fault_latched: The latches.
+        fault_message: Text of the latched fault, or ''.
+        command_timed_out: A VELOCITY/EFFORT stream went stale and the arm was stopped.
+        trajectory_active: A trajectory runs.
+        counters: A copy of the command :class:`Counters`.
+        config: A copy of the :class:`ControllerConfig`.
+    """
+
+    mode: int
+    requested_mode: int
+    enabled: bool
+    estop_latched: bool
+    fault_latched: bool
+    fault_message: str
+    command_timed_out: bool
+    trajectory_active: bool
+    counters: Counters
+    config: ControllerConfig
+
+
 class Controller:
     """Mode state machine and per-cycle command computation.
 
@@ -134,6 +162,29 @@ class Controller:
         self._qd = np.zeros(N_AXES)
         self._have_state = False
 
+    # ------------------------------------------------------------------------------- reporting
+    def status(self) -> ControllerStatus:
+        """A :class:`ControllerStatus` copy (safe to hand to another thread or process)."""
+        return ControllerStatus(
+            mode=int(self.mode), requested_mode=int(self.effective_mode),
+            enabled=bool(self.enabled and not self.brakes_engaged),
+            estop_latched=self.estop_latched, fault_latched=self.fault_latched, fault_message=self.fault_message,
+            command_timed_out=self.command_timed_out, trajectory_active=bool(self.trajectory_active),
+            counters=dataclasses.replace(self.counters), config=dataclasses.replace(self.config))
+
+    def configure(self, **settings: float) -> None:
+        """Change live settings (:class:`ControllerConfig` field names: ``command_timeout``, ...).
+
+        Raises:
+            CommandRefused: an unknown setting name.
+        """
+        fields = {f.name for f in dataclasses.fields(ControllerConfig)}
+        unknown = sorted(set(settings) - fields)
+        if unknown:
+            raise CommandRefused(f'unknown controller settings {unknown}; expected some of {sorted(fields)}')
+        for name, value in settings.items():
+            setattr(self.config, name, float(value))
+
     # ------------------------------------------------------------------------------- requests
     @property
     def effective_mode(self) -> Mode:
@@ -150,8 +201,11 @@ class Controller:
         """True while a trajectory runs."""
         return self.mode == Mode.TRAJECTORY and self.gen.trajectory_active
 
-    def request_mode(self, mode: int) -> None:
+    def request_mode(self, mode: int) -> int:
         """Switch mode, starting from a hold at the current position (the last measured state).
+
+        Returns:
+            The mode now in force or requested for the next cycle (:attr:`effective_mode`).
 
         Raises:
             CommandRefused: unknown mode, or e-stop / fault latched.
@@ -162,6 +216,7 @@ class Controller:
             raise CommandRefused(f'unknown mode {mode}; expected one of {[x.value for x in Mode]}') from exc
         self._refuse_if_latched()
         self._switch(m)
+        return int(self.effective_mode)
 
     def _switch(self, m: Mode) -> None:
         """Enter mode ``m`` now, from a hold at the last measured state (so that a command sent

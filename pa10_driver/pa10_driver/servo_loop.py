@@ -25,11 +25,12 @@ import os
 import threading
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
 
 from pa10_driver.backend import ArmState, AxisCommand, Backend
-from pa10_driver.controller import Controller
+from pa10_driver.controller import CommandRefused, Controller, ControllerStatus
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,6 +77,26 @@ class LoopSnapshot:
     wall_time_ns: int
 
 
+@dataclasses.dataclass(frozen=True)
+class LoopStatus:
+    """Everything the node reports about the loop (``driver_state``, ``/diagnostics``).
+
+    Attributes:
+        controller: The controller's :class:`~pa10_driver.controller.ControllerStatus`.
+        stats: The :class:`LoopStats`.
+        realtime: The loop runs with SCHED_FIFO.
+        error: The last loop-level error ('' if none): a refused SCHED_FIFO, a backend exception,
+            the loop process gone.
+        process: The loop runs in a process of its own (:mod:`pa10_driver.loop_process`).
+    """
+
+    controller: ControllerStatus
+    stats: LoopStats
+    realtime: bool
+    error: str
+    process: bool = False
+
+
 class ServoLoop:
     """Runs ``controller`` against ``backend`` every ``period`` seconds on a dedicated thread.
 
@@ -90,6 +111,8 @@ class ServoLoop:
 
     def __init__(self, backend: Backend, controller: Controller, period: float = 0.002,
                  stats_window: int = 30000, freeze_gc: bool = True) -> None:
+        #: Called with the reason when a command sent with ``reply=False`` is refused (the node logs it).
+        self.on_refused: Callable[[str], None] | None = None
         #: Called from the loop thread after a cycle, at most once per :attr:`notify_period` [s] (the
         #: node publishes the new snapshot, or triggers a guard condition for the executor). Cheap.
         self.on_snapshot: Callable[[], None] | None = None
@@ -153,15 +176,49 @@ class ServoLoop:
             self.backend.close()
 
     @property
+    def backend_name(self) -> str:
+        """The backend's name ("sim", "arcnet", ...)."""
+        return self.backend.name
+
+    @property
     def running(self) -> bool:
         """True while the loop thread runs."""
         return self._thread is not None and self._thread.is_alive()
 
     @contextlib.contextmanager
     def locked(self) -> Iterator[Controller]:
-        """Hold the loop lock and yield the controller (for the node's callbacks)."""
+        """Hold the loop lock and yield the controller (for tests and tools in this process)."""
         with self._lock:
             yield self.controller
+
+    def call(self, method: str, *args: Any, reply: bool = True, **kwargs: Any) -> Any:
+        """Call ``Controller.<method>(*args, **kwargs)`` under the loop lock (the node's one entry).
+
+        Args:
+            method: A public :class:`~pa10_driver.controller.Controller` method name.
+            reply: With ``False`` a refusal goes to :attr:`on_refused` instead of raising (the
+                same contract as :meth:`pa10_driver.loop_process.LoopProcess.call`).
+
+        Raises:
+            CommandRefused: the controller refuses (only with ``reply=True``).
+        """
+        if method.startswith('_') or not callable(getattr(Controller, method, None)):
+            raise CommandRefused(f'no controller method {method!r}')
+        try:
+            with self._lock:
+                return getattr(self.controller, method)(*args, **kwargs)
+        except CommandRefused as exc:
+            if reply:
+                raise
+            if self.on_refused is not None:
+                self.on_refused(str(exc))
+            return None
+
+    def status(self) -> LoopStatus:
+        """The :class:`LoopStatus` (copies; call at a few Hz)."""
+        with self._lock:
+            controller = self.controller.status()
+        return LoopStatus(controller, self.stats(), self.realtime, self.error)
 
     # ------------------------------------------------------------------------------- the loop
     def _run_loop(self) -> None:

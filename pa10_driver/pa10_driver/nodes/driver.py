@@ -2,8 +2,10 @@
 
 Thin layer over the core: parameters from :data:`SCHEMA`, message conversion with
 :mod:`pa10_msgs_py.conversions`, names and QoS from :mod:`pa10_msgs_py.names`. The 2 ms servo loop
-runs on its own thread (:class:`pa10_driver.servo_loop.ServoLoop`); the callbacks here only validate
-and store into the controller under the loop lock, and the timers publish the loop's latest snapshot.
+runs in a process of its own (:mod:`pa10_driver.loop_process`, parameter ``loop_process``) or on a
+thread of this one (:class:`pa10_driver.servo_loop.ServoLoop`); both offer the same calls. The
+callbacks here only validate messages and hand them to the controller with ``loop.call``, and the
+publishers send the loop's latest snapshot.
 
 Publishes ``joint_states`` (sensor_msgs/JointState, ``state_rate``, each a fresh servo-loop state), ``driver_state``
 (pa10_msgs_py/DriverState), ``/diagnostics`` (~1 Hz) and ``robot_description`` (latched).
@@ -31,9 +33,10 @@ from trajectory_msgs.msg import JointTrajectory
 
 from pa10_driver.arcnet.params import ARCNET_PARAMS
 from pa10_driver.backend import BackendError
-from pa10_driver.backends import BACKEND_NAMES, make_backend
-from pa10_driver.controller import CommandRefused, Controller, ControllerConfig, Mode
-from pa10_driver.servo_loop import ServoLoop
+from pa10_driver.backends import BACKEND_NAMES
+from pa10_driver.controller import CommandRefused, ControllerConfig, Mode
+from pa10_driver.loop_process import LoopProcess, LoopSpec, build_loop
+from pa10_driver.servo_loop import LoopStatus
 from pa10_kinematics import available_presets, load_model
 from pa10_kinematics.urdf import urdf_string
 from pa10_msgs_py import names
@@ -64,8 +67,10 @@ SCHEMA: tuple[Param, ...] = (
     Param('position_gain', 20.0, 'position loop gain K_p (speed = qd_ref + K_p (q_ref - q))', '1/s',
           (0.1, 200.0)),
     Param('start_enabled', True, 'release the brakes at start (servo power on)', read_only=True),
-    Param('publish_in_loop', True, 'publish joint_states from the servo-loop thread (else the executor '
-          'publishes each snapshot on a guard condition the loop triggers)', read_only=True),
+    Param('loop_process', True, 'run the servo loop in a process of its own (no interpreter lock shared with '
+          'the ROS executor; false: a thread of the driver process)', read_only=True),
+    Param('publish_in_loop', True, 'publish joint_states from the thread that receives each loop snapshot '
+          '(else the executor publishes it on a guard condition)', read_only=True),
     Param('realtime_priority', 0, 'SCHED_FIFO priority of the servo-loop thread (0: normal scheduling; '
           'needs CAP_SYS_NICE, refused otherwise with a warning)', '', (0, 99), read_only=True),
     Param('freeze_gc', True, 'gc.freeze() start-up objects before the servo loop starts', read_only=True),
@@ -105,10 +110,13 @@ class DriverNode(Node):
             raise BackendError(f'initial_positions: expected {n} values, got {len(self.cfg["initial_positions"])}')
         ccfg = ControllerConfig(cycle_period=self.cfg['cycle_period'], command_timeout=self.cfg['command_timeout'],
                                 limit_margin=self.cfg['limit_margin'], position_gain=self.cfg['position_gain'])
-        self.controller = Controller(self.model, ccfg, enabled=self.cfg['start_enabled'])
-        self.backend = make_backend(self.cfg['backend'], self.model, self.cfg)
-        self.loop = ServoLoop(self.backend, self.controller, self.cfg['cycle_period'],
-                              freeze_gc=self.cfg['freeze_gc'])
+        spec = LoopSpec(backend=self.cfg['backend'], model_preset=self.cfg['model_preset'],
+                        params=dict(self.cfg),
+                        controller=ccfg, enabled=self.cfg['start_enabled'], period=self.cfg['cycle_period'],
+                        notify_period=1.0 / self.cfg['state_rate'],
+                        realtime_priority=self.cfg['realtime_priority'], freeze_gc=self.cfg['freeze_gc'])
+        self.loop = LoopProcess(spec) if self.cfg['loop_process'] else build_loop(spec)
+        self.loop.on_refused = self._log_refused
         self.add_post_set_parameters_callback(self._on_params_set)
 
         self.pub_js = self.create_publisher(JointState, names.JOINT_STATES, names.STATE_QOS)
@@ -122,53 +130,66 @@ class DriverNode(Node):
         self.create_subscription(JointState, names.COMMAND_EFFORT, self._on_effort, names.COMMAND_QOS)
         self.create_subscription(JointTrajectory, names.JOINT_TRAJECTORY, self._on_trajectory, names.TRAJECTORY_QOS)
         self.create_service(SetMode, names.SET_MODE, self._srv_set_mode)
-        self.create_service(Trigger, names.ENABLE, self._trigger(Controller.enable, 'enabled'))
-        self.create_service(Trigger, names.DISABLE, self._trigger(Controller.disable, 'disabled: brakes on'))
-        self.create_service(Trigger, names.ESTOP, self._trigger(Controller.estop, 'e-stop latched: brakes on'))
-        self.create_service(Trigger, names.RESET, self._trigger(Controller.reset, 'latches cleared; call enable'))
+        self.create_service(Trigger, names.ENABLE, self._trigger('enable', 'enabled'))
+        self.create_service(Trigger, names.DISABLE, self._trigger('disable', 'disabled: brakes on'))
+        self.create_service(Trigger, names.ESTOP, self._trigger('estop', 'e-stop latched: brakes on'))
+        self.create_service(Trigger, names.RESET, self._trigger('reset', 'latches cleared; call enable'))
 
         self._js = JointState()
         self._js.name = list(self.joint_names)
         self._last_cycle = -1
-        # joint_states: at most one per cycle, on the loop's time schedule, published from the loop
-        # thread (or, with publish_in_loop false, by the executor on a guard condition the loop
-        # triggers); no timer beating against the loop, each state published once.
-        self.loop.notify_period = 1.0 / self.cfg['state_rate']
+        # joint_states: at most one per cycle, on the loop's time schedule, published by the thread
+        # that receives each snapshot (or, with publish_in_loop false, by the executor on a guard
+        # condition that thread triggers); no timer beating against the loop, each state published once.
         if self.cfg['publish_in_loop']:
             self.loop.on_snapshot = self._publish_joint_states
         else:
             self._js_guard = self.create_guard_condition(self._publish_joint_states)
             self.loop.on_snapshot = self._js_guard.trigger
-        self.loop.realtime_priority = self.cfg['realtime_priority']
+        if isinstance(self.loop, LoopProcess):
+            self.loop.on_gone = self._log_loop_gone
         self.loop.start()
         self.create_timer(1.0 / self.cfg['driver_state_rate'], self._publish_driver_state)
         self.create_timer(1.0 / self.cfg['diagnostics_rate'], self._publish_diagnostics)
         self.get_logger().info(
-            f'driver up: backend {self.backend.name}, preset {self.model.name}, cycle '
-            f'{self.cfg["cycle_period"] * 1e3:.1f} ms, joint_states {self.cfg["state_rate"]:.0f} Hz, '
+            f'driver up: backend {self.loop.backend_name}, preset {self.model.name}, cycle '
+            f'{self.cfg["cycle_period"] * 1e3:.1f} ms in {self._loop_where()}, '
+            f'joint_states {self.cfg["state_rate"]:.0f} Hz, '
             f'{"enabled" if self.cfg["start_enabled"] else "disabled (call enable)"}')
+
+    def _loop_where(self) -> str:
+        if isinstance(self.loop, LoopProcess):
+            return f'loop process {self.loop.pid}'
+        return 'a thread'
+
+    def _log_loop_gone(self, reason: str) -> None:
+        self.get_logger().error(f'{reason}: the arm is no longer commanded (brakes on); restart the driver')
 
     # ------------------------------------------------------------------------------- parameters
     def _on_params_set(self, params: list) -> SetParametersResult:
-        live = {p.name: p.value for p in params if p.name in _LIVE}
+        live = {p.name: float(p.value) for p in params if p.name in _LIVE}
         if live:
-            with self.loop.locked() as c:
-                for k, v in live.items():
-                    setattr(c.config, k, float(v))
+            self.cfg.update(live)
+            try:
+                self.loop.call('configure', **live)
+            except CommandRefused as exc:
+                self.get_logger().error(f'live parameter change not applied: {exc}')
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------------------- commands
-    def _reject(self, reason: str) -> None:
-        with self.loop.locked() as c:
-            c.refuse(reason)
+    def _log_refused(self, reason: str) -> None:
         self.get_logger().warning(f'command refused: {reason}', throttle_duration_sec=1.0)
 
-    def _store(self, fn, *args: Any, **kwargs: Any) -> None:
+    def _reject(self, reason: str) -> None:
+        self.loop.call('refuse', reason, reply=False)
+        self._log_refused(reason)
+
+    def _store(self, method: str, *args: Any, **kwargs: Any) -> None:
+        """Hand a validated command to the controller without waiting (refusals reach ``_log_refused``)."""
         try:
-            with self.loop.locked() as c:
-                fn(c, *args, **kwargs)
+            self.loop.call(method, *args, reply=False, **kwargs)
         except CommandRefused as exc:
-            self.get_logger().warning(f'command refused: {exc}', throttle_duration_sec=1.0)
+            self._log_refused(str(exc))
 
     def _parse(self, msg: JointState, field: str):
         """``(idx, values)`` of a joint command, or ``None`` after refusing it (logged, counted)."""
@@ -185,15 +206,10 @@ class DriverNode(Node):
             return None
         return idx, vals
 
-    def _joint_command(self, msg: JointState, field: str, fn, timed: bool, **kwargs: Any) -> None:
+    def _joint_command(self, msg: JointState, field: str, method: str) -> None:
         parsed = self._parse(msg, field)
-        if parsed is None:
-            return
-        idx, vals = parsed
-        if timed:
-            self._store(fn, idx, vals, time.monotonic(), **kwargs)
-        else:
-            self._store(fn, idx, vals, **kwargs)
+        if parsed is not None:
+            self._store(method, *parsed, time.monotonic())
 
     def _on_position(self, msg: JointState) -> None:
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
@@ -203,17 +219,17 @@ class DriverNode(Node):
             # late is then placed at its own time, not at its arrival (only within the timeout,
             # so a foreign or wrong clock falls back to the arrival time).
             latency = time.time() - stamp
-            if 0.0 <= latency <= self.controller.config.command_timeout:
+            if 0.0 <= latency <= self.cfg['command_timeout']:
                 now -= latency
         parsed = self._parse(msg, 'position')
         if parsed is not None:
-            self._store(Controller.command_position, *parsed, now, stamp=stamp)
+            self._store('command_position', *parsed, now, stamp=stamp)
 
     def _on_velocity(self, msg: JointState) -> None:
-        self._joint_command(msg, 'velocity', Controller.command_velocity, timed=True)
+        self._joint_command(msg, 'velocity', 'command_velocity')
 
     def _on_effort(self, msg: JointState) -> None:
-        self._joint_command(msg, 'effort', Controller.command_effort, timed=True)
+        self._joint_command(msg, 'effort', 'command_effort')
 
     def _on_trajectory(self, msg: JointTrajectory) -> None:
         try:
@@ -237,29 +253,25 @@ class DriverNode(Node):
         except Exception as exc:  # noqa: BLE001 - a client's message must never end the node
             self._reject(f'trajectory: {type(exc).__name__}: {exc}')
             return
-        self._store(Controller.command_trajectory, idx, times, pos, vel)
+        self._store('command_trajectory', idx, times, pos, vel)
 
     # ------------------------------------------------------------------------------- services
     def _srv_set_mode(self, request: SetMode.Request, response: SetMode.Response) -> SetMode.Response:
-        with self.loop.locked() as c:
-            try:
-                c.request_mode(request.mode)
-                response.success = True
-                response.message = f'mode {Mode(request.mode).name}'
-            except CommandRefused as exc:
-                response.success = False
-                response.message = str(exc)
-            response.mode = int(c.effective_mode)
+        try:
+            response.mode = self.loop.call('request_mode', int(request.mode))
+            response.success, response.message = True, f'mode {Mode(response.mode).name}'
+        except CommandRefused as exc:
+            response.success, response.message = False, str(exc)
+            response.mode = self.loop.status().controller.requested_mode
         return response
 
-    def _trigger(self, fn, ok_message: str):
+    def _trigger(self, method: str, ok_message: str):
         def callback(_request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-            with self.loop.locked() as c:
-                try:
-                    fn(c)
-                    response.success, response.message = True, ok_message
-                except CommandRefused as exc:
-                    response.success, response.message = False, str(exc)
+            try:
+                self.loop.call(method)
+                response.success, response.message = True, ok_message
+            except CommandRefused as exc:
+                response.success, response.message = False, str(exc)
             return response
         return callback
 
@@ -277,32 +289,29 @@ class DriverNode(Node):
         js.effort = snap.state.effort.tolist()
         self.pub_js.publish(js)
 
-    def driver_state(self) -> DriverState:
-        """Build the DriverState message from the loop's snapshot, statistics and counters."""
+    def driver_state(self, status: LoopStatus | None = None) -> DriverState:
+        """Build the DriverState message from the loop's snapshot and ``status`` (default: asked now)."""
         snap = self.loop.snapshot
-        stats = self.loop.stats()
+        status = self.loop.status() if status is None else status
+        c, stats = status.controller, status.stats
         msg = DriverState()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.backend = self.backend.name
-        with self.loop.locked() as c:
-            msg.mode = int(c.mode)
-            msg.enabled = bool(c.enabled and not c.brakes_engaged)
-            msg.estop_latched = bool(c.estop_latched)
-            msg.fault = bool(c.fault_latched)
-            msg.fault_message = c.fault_message
-            msg.command_timed_out = bool(c.command_timed_out)
-            msg.trajectory_active = bool(c.trajectory_active)
-            k = c.counters
-            msg.commands_accepted, msg.commands_rejected = k.commands_accepted, k.commands_rejected
-            msg.commands_wrong_mode, msg.commands_clamped = k.commands_wrong_mode, k.commands_clamped
-            msg.command_timeouts, msg.last_rejection = k.command_timeouts, k.last_rejection
-            margin = c.config.limit_margin
+        msg.backend = self.loop.backend_name
+        msg.mode = c.mode
+        msg.enabled = c.enabled
+        msg.estop_latched, msg.fault = c.estop_latched, c.fault_latched
+        msg.fault_message = c.fault_message
+        msg.command_timed_out, msg.trajectory_active = c.command_timed_out, c.trajectory_active
+        k = c.counters
+        msg.commands_accepted, msg.commands_rejected = k.commands_accepted, k.commands_rejected
+        msg.commands_wrong_mode, msg.commands_clamped = k.commands_wrong_mode, k.commands_clamped
+        msg.command_timeouts, msg.last_rejection = k.command_timeouts, k.last_rejection
         if snap is not None:
             s = snap.state
             msg.brakes_engaged = bool(np.any(s.brake_on))
             msg.alarm_codes = [int(v) & 0xFFFF for v in s.alarm_codes]
             msg.comm_alarm_code = int(s.comm_alarm_code) & 0xFFFF
-            near = ~self.model.within_limits(s.position, margin)
+            near = ~self.model.within_limits(s.position, c.config.limit_margin)
             msg.at_limit = [bool(v) for v in (np.asarray(s.at_limit, dtype=bool) | near)]
         msg.cycles, msg.missed_cycles = stats.cycles, stats.missed_cycles
         msg.max_consecutive_missed = stats.max_consecutive_missed
@@ -315,7 +324,8 @@ class DriverNode(Node):
         self.pub_ds.publish(self.driver_state())
 
     def _publish_diagnostics(self) -> None:
-        ds = self.driver_state()
+        status = self.loop.status()
+        ds = self.driver_state(status)
         st = DiagnosticStatus(name='pa10_driver: arm', hardware_id=f'pa10/{ds.backend}')
         if ds.fault or ds.estop_latched:
             st.level, st.message = DiagnosticStatus.ERROR, ds.fault_message or 'e-stop latched'
@@ -332,7 +342,8 @@ class DriverNode(Node):
             'period_max_ms': f'{ds.period_max * 1e3:.3f}', 'compute_mean_ms': f'{ds.compute_mean * 1e3:.3f}',
             'commands_accepted': ds.commands_accepted, 'commands_rejected': ds.commands_rejected,
             'commands_wrong_mode': ds.commands_wrong_mode, 'command_timeouts': ds.command_timeouts,
-            'realtime_scheduling': self.loop.realtime, 'loop_error': self.loop.error,
+            'loop_process': self._loop_where(),
+            'realtime_scheduling': status.realtime, 'loop_error': status.error,
         }
         st.values = [KeyValue(key=k, value=str(v)) for k, v in kv.items()]
         arr = DiagnosticArray(status=[st])
@@ -342,6 +353,7 @@ class DriverNode(Node):
     def destroy_node(self) -> None:
         """Stop the servo loop (brakes on, backend closed), then destroy the node."""
         self.loop.on_snapshot = None
+        self.loop.on_refused = None
         self.loop.stop()
         super().destroy_node()
 

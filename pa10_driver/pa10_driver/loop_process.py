@@ -1,0 +1,420 @@
+"""The servo loop in a process of its own, so that the 2 ms cycle shares no GIL with rclpy.
+
+Why: in the driver's own process the loop thread waits for the interpreter lock while rclpy's
+executor, the subscriptions and the 500 Hz publisher run Python; measured over 60 s idle that cost
+150-240 missed cycles with runs of 7-10 in a row (the PA10 brakes after 3), while the same loop
+alone in a process missed none. So by default (driver parameter ``loop_process``) the node starts
+``python -m pa10_driver.loop_process``, which builds the backend, the
+:class:`~pa10_driver.controller.Controller` and the :class:`~pa10_driver.servo_loop.ServoLoop` from a
+:class:`LoopSpec` and runs them; the node keeps only the ROS side.
+
+The two sides talk over two Unix socket pairs::
+
+    driver node (LoopProcess)                     loop process (serve)
+    call('command_velocity', ...)  ── requests ──▶  applied at once under the loop lock
+    status()                        (stream, framed; any size: long trajectories)
+    snapshot, on_snapshot()         ◀── events ───  one LoopSnapshot per state_rate tick,
+    reply / on_refused()            (datagrams)     replies, refusals, sent without ever blocking the loop
+
+The loop never waits for the node: a snapshot that does not fit the socket buffer is dropped and
+counted. If the node dies the process stops the loop (brakes on, backend closed) and exits
+(end of the request stream, or SIGTERM from the kernel's parent-death signal); SIGINT is ignored,
+so a Ctrl-C to the terminal's process group leaves the shutdown order to the node. If the process
+dies the node reports a latched fault and publishes no more states. No rclpy (core module).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import dataclasses
+import itertools
+import os
+import pickle
+import signal
+import socket
+import subprocess
+import sys
+import threading
+from collections.abc import Callable, Mapping
+from multiprocessing.connection import Connection
+from typing import Any
+
+from pa10_driver.backend import BackendError
+from pa10_driver.controller import CommandRefused, Controller, ControllerConfig, ControllerStatus, Counters
+from pa10_driver.servo_loop import LoopSnapshot, LoopStats, LoopStatus, ServoLoop
+
+#: Largest event datagram [bytes] (a snapshot is ~2 KB, a status ~1.5 KB).
+_EVENT_SIZE = 1 << 16
+
+
+@dataclasses.dataclass(frozen=True)
+class LoopSpec:
+    """Everything needed to build the loop, in this process or another (picklable).
+
+    Attributes:
+        backend: Backend name (:data:`pa10_driver.backends.BACKEND_NAMES`).
+        model_preset: Robot model preset.
+        params: The driver's parameter values the backend reads (``initial_positions``, ``sim.*``, ``arcnet.*``).
+        controller: The :class:`ControllerConfig`.
+        enabled: Start with servo power on and brakes released.
+        period: Servo cycle [s].
+        notify_period: Interval between snapshots handed to the node [s] (1 / ``state_rate``).
+        realtime_priority: SCHED_FIFO priority of the loop thread (0: normal scheduling).
+        freeze_gc: ``gc.freeze()`` start-up objects before the loop starts.
+    """
+
+    backend: str
+    model_preset: str
+    params: Mapping[str, Any]
+    controller: ControllerConfig
+    enabled: bool
+    period: float
+    notify_period: float
+    realtime_priority: int = 0
+    freeze_gc: bool = True
+
+
+def build_loop(spec: LoopSpec) -> ServoLoop:
+    """Build (not start) the backend, controller and loop of ``spec``.
+
+    Raises:
+        BackendError: the backend cannot be created.
+        ValueError: bad settings (unknown preset, bad period).
+    """
+    from pa10_driver.backends import make_backend
+    from pa10_kinematics import load_model
+
+    model = load_model(spec.model_preset)
+    controller = Controller(model, dataclasses.replace(spec.controller), enabled=spec.enabled)
+    backend = make_backend(spec.backend, model, dict(spec.params))
+    loop = ServoLoop(backend, controller, spec.period, freeze_gc=spec.freeze_gc)
+    loop.notify_period = spec.notify_period
+    loop.realtime_priority = spec.realtime_priority
+    return loop
+
+
+class LoopProcessError(BackendError):
+    """The loop process could not start, or is gone."""
+
+
+class LoopProcess:
+    """The node's handle on the loop process; the same calls as :class:`ServoLoop` offers the node.
+
+    Args:
+        spec: What to build.
+        startup_timeout: Longest wait for the process to open the backend [s] (imports included).
+        reply_timeout: Longest wait for the answer to a :meth:`call` or :meth:`status` [s].
+    """
+
+    def __init__(self, spec: LoopSpec, startup_timeout: float = 60.0, reply_timeout: float = 2.0) -> None:
+        self.spec = spec
+        self.startup_timeout = float(startup_timeout)
+        self.reply_timeout = float(reply_timeout)
+        #: Called from the event thread after each new snapshot (the node publishes it).
+        self.on_snapshot: Callable[[], None] | None = None
+        #: Called from the event thread with the reason of a refused ``reply=False`` call.
+        self.on_refused: Callable[[str], None] | None = None
+        #: Called from the event thread with the reason when the process ends without :meth:`stop`.
+        self.on_gone: Callable[[str], None] | None = None
+        self.backend_name = spec.backend
+        self.error = ''
+        self._stopping = False
+        self._snapshot: LoopSnapshot | None = None
+        self._proc: subprocess.Popen | None = None
+        self._requests: Connection | None = None
+        self._events: socket.socket | None = None
+        self._send_lock = threading.Lock()
+        self._ids = itertools.count(1)
+        self._pending: dict[int, list] = {}
+        self._pending_lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        self._last_status: LoopStatus | None = None
+        self._ready = threading.Event()
+
+    # ------------------------------------------------------------------------------- lifecycle
+    def start(self) -> LoopSnapshot:
+        """Start the process, wait until its backend is open and its loop runs.
+
+        Raises:
+            BackendError: the backend refused to open (its message), or the process did not start.
+        """
+        req_parent, req_child = socket.socketpair(socket.AF_UNIX, socket.SOCK_STREAM)
+        ev_parent, ev_child = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+        env = dict(os.environ)
+        # the same modules as this process (an install space, a venv, a test's sys.path)
+        env['PYTHONPATH'] = os.pathsep.join(p for p in sys.path if p)
+        fds = (req_child.fileno(), ev_child.fileno())
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, '-P', '-m', 'pa10_driver.loop_process', str(fds[0]), str(fds[1])],
+                pass_fds=fds, env=env, close_fds=True)
+        except OSError as exc:
+            raise LoopProcessError(f'cannot start the servo loop process: {exc}') from exc
+        finally:
+            req_child.close()
+            ev_child.close()
+        self._requests = Connection(req_parent.detach())
+        self._events = ev_parent
+        self._thread = threading.Thread(target=self._event_loop, name='pa10-loop-events', daemon=True)
+        self._thread.start()
+        self._send(('init', self.spec))
+        if not self._ready.wait(self.startup_timeout) and not self.error:
+            self.error = f'servo loop process did not start within {self.startup_timeout:.0f} s'
+        if self._snapshot is None:
+            self.stop()
+            raise LoopProcessError(self.error or 'servo loop process exited at start')
+        return self._snapshot
+
+    def stop(self, timeout: float = 3.0) -> None:
+        """Stop the loop (brakes on, backend closed), wait for the process to exit. Safe twice."""
+        self._stopping = True
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            self._send(('stop',))
+        if self._proc is not None:
+            try:
+                self._proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self._proc.kill()
+                self._proc.wait(timeout)
+        if self._thread is not None:
+            self._thread.join(timeout)
+            self._thread = None
+        for closer in (self._requests, self._events):
+            with contextlib.suppress(OSError, AttributeError):
+                closer.close()
+
+    @property
+    def running(self) -> bool:
+        """True while the process runs."""
+        return self._proc is not None and self._proc.poll() is None
+
+    @property
+    def pid(self) -> int | None:
+        """The process id of the loop process."""
+        return None if self._proc is None else self._proc.pid
+
+    @property
+    def snapshot(self) -> LoopSnapshot | None:
+        """The latest :class:`LoopSnapshot` received (never blocks)."""
+        return self._snapshot
+
+    # ------------------------------------------------------------------------------- requests
+    def call(self, method: str, *args: Any, reply: bool = True, **kwargs: Any) -> Any:
+        """Call ``Controller.<method>(*args, **kwargs)`` in the loop process.
+
+        Args:
+            method: A public :class:`~pa10_driver.controller.Controller` method name.
+            reply: Wait for the answer (services). ``False`` returns at once (command streams);
+                a refusal then reaches :attr:`on_refused`.
+
+        Raises:
+            CommandRefused: the controller refuses, or the loop process is gone or does not answer.
+        """
+        if not reply:
+            self._send_or_refuse(('call', 0, method, args, kwargs))
+            return None
+        return self._request(lambda req: ('call', req, method, args, kwargs))
+
+    def status(self) -> LoopStatus:
+        """The loop's :class:`LoopStatus`; after the process is gone, the last one with a latched fault."""
+        if self.running and not self.error:
+            with contextlib.suppress(CommandRefused):
+                self._last_status = self._request(lambda req: ('status', req))
+                return self._last_status
+        return self._gone_status()
+
+    @property
+    def realtime(self) -> bool:
+        """The loop thread runs with SCHED_FIFO (as of the last :meth:`status`)."""
+        return bool(self._last_status and self._last_status.realtime)
+
+    def _gone_status(self) -> LoopStatus:
+        last = self._last_status
+        reason = self.error or 'servo loop process not answering'
+        if last is None:
+            ctl = ControllerStatus(mode=0, requested_mode=0, enabled=False, estop_latched=False, fault_latched=True,
+                                   fault_message=reason, command_timed_out=False, trajectory_active=False,
+                                   counters=Counters(), config=dataclasses.replace(self.spec.controller))
+            return LoopStatus(ctl, LoopStats(period_target=self.spec.period), False, reason, process=True)
+        ctl = dataclasses.replace(last.controller, enabled=False, fault_latched=True, fault_message=reason)
+        return dataclasses.replace(last, controller=ctl, error=reason)
+
+    def _send(self, message: tuple) -> None:
+        assert self._requests is not None, 'start() first'
+        with self._send_lock:
+            self._requests.send(message)
+
+    def _send_or_refuse(self, message: tuple) -> None:
+        try:
+            self._send(message)
+        except (OSError, ValueError) as exc:
+            raise CommandRefused(f'servo loop process gone: {self.error or exc}') from exc
+
+    def _request(self, build: Callable[[int], tuple]) -> Any:
+        req = next(self._ids)
+        slot = [threading.Event(), False, None]
+        with self._pending_lock:
+            self._pending[req] = slot
+        try:
+            self._send_or_refuse(build(req))
+            if not slot[0].wait(self.reply_timeout):
+                raise CommandRefused(f'servo loop process did not answer within {self.reply_timeout} s')
+        finally:
+            with self._pending_lock:
+                self._pending.pop(req, None)
+        ok, value = slot[1], slot[2]
+        if not ok:
+            raise CommandRefused(value)
+        return value
+
+    # ------------------------------------------------------------------------------- events
+    def _event_loop(self) -> None:
+        assert self._events is not None
+        while True:
+            try:
+                data = self._events.recv(_EVENT_SIZE)
+            except OSError:
+                data = b''
+            if not data:
+                break
+            try:
+                self._dispatch(pickle.loads(data))
+            except Exception as exc:  # noqa: BLE001 - a publisher problem must not end the event thread
+                self.error = self.error or f'loop event handling: {type(exc).__name__}: {exc}'
+        rc = self._proc.wait() if self._proc is not None else None
+        self.error = self.error or f'servo loop process exited (exit code {rc})'
+        self._ready.set()
+        if self.on_gone is not None and self._snapshot is not None and not self._stopping:
+            self.on_gone(self.error)
+        with self._pending_lock:
+            for slot in self._pending.values():
+                slot[1], slot[2] = False, f'servo loop process gone: {self.error}'
+                slot[0].set()
+
+    def _dispatch(self, msg: tuple) -> None:
+        kind = msg[0]
+        if kind == 'snap':
+            self._snapshot = msg[1]
+            if self.on_snapshot is not None:
+                self.on_snapshot()
+        elif kind == 'reply':
+            with self._pending_lock:
+                slot = self._pending.get(msg[1])
+            if slot is not None:
+                slot[1], slot[2] = msg[2], msg[3]
+                slot[0].set()
+        elif kind == 'refused':
+            if self.on_refused is not None:
+                self.on_refused(msg[1])
+        elif kind == 'ready':
+            self._snapshot, self.backend_name = msg[1], msg[2]
+            self._ready.set()
+        elif kind == 'error':
+            self.error = msg[1]
+            self._ready.set()
+
+
+# ----------------------------------------------------------------------------------- the process
+class _Server:
+    """The loop process's side: builds and runs the loop, answers requests, streams snapshots."""
+
+    def __init__(self, requests: Connection, events: socket.socket) -> None:
+        self.requests = requests
+        self.events = events
+        self.loop: ServoLoop | None = None
+        self.dropped = 0
+
+    def emit(self, msg: tuple, wait: bool = True) -> None:
+        data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            self.events.send(data, 0 if wait else socket.MSG_DONTWAIT)
+        except BlockingIOError:
+            self.dropped += 1  # the node is not reading: never wait for it
+        except OSError:
+            pass  # the node is gone; the request stream's end stops the loop
+
+    def serve(self) -> int:
+        kind, spec = self.requests.recv()
+        if kind != 'init':
+            return 2
+        try:
+            loop = build_loop(spec)
+            loop.start()
+        except (BackendError, ValueError) as exc:
+            self.emit(('error', str(exc)))
+            return 1
+        self.loop = loop
+        loop.on_snapshot = lambda: self.emit(('snap', loop.snapshot), wait=False)
+        loop.on_refused = lambda reason: self.emit(('refused', reason))
+        self.emit(('ready', loop.snapshot, loop.backend.name))
+        try:
+            while True:
+                try:
+                    msg = self.requests.recv()
+                except (EOFError, OSError):
+                    break  # the node is gone
+                if msg[0] == 'stop':
+                    break
+                self.handle(msg)
+        finally:
+            loop.on_snapshot = None
+            loop.stop()
+        return 0
+
+    def handle(self, msg: tuple) -> None:
+        loop = self.loop
+        assert loop is not None
+        kind, req = msg[0], msg[1]
+        try:
+            if kind == 'call':
+                _, _, method, args, kwargs = msg
+                value = loop.call(method, *args, reply=req != 0, **kwargs)
+            elif kind == 'status':
+                value = loop.status()
+                error = value.error or (f'{self.dropped} snapshots dropped (the driver node did not read them)'
+                                        if self.dropped else '')
+                value = dataclasses.replace(value, error=error, process=True)
+            else:
+                raise CommandRefused(f'unknown request {kind!r}')
+        except CommandRefused as exc:
+            if req:
+                self.emit(('reply', req, False, str(exc)))
+            return
+        except Exception as exc:  # noqa: BLE001 - a bad request must not end the loop
+            if req:
+                self.emit(('reply', req, False, f'{type(exc).__name__}: {exc}'))
+            elif loop.on_refused is not None:
+                loop.on_refused(f'{type(exc).__name__}: {exc}')
+            return
+        if req:
+            self.emit(('reply', req, True, value))
+
+
+def _exit_with_parent() -> None:
+    """Linux: SIGTERM this process when the driver process dies (PR_SET_PDEATHSIG)."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m pa10_driver.loop_process REQUEST_FD EVENT_FD`` (started by :class:`LoopProcess`)."""
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 2:
+        print('usage: python -m pa10_driver.loop_process REQUEST_FD EVENT_FD (started by the driver node)',
+              file=sys.stderr)
+        return 2
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the node decides when the loop stops
+
+    def on_term(_signum, _frame):
+        raise SystemExit(0)  # unwinds through serve(): loop stopped, brakes on, backend closed
+
+    signal.signal(signal.SIGTERM, on_term)
+    _exit_with_parent()
+    requests = Connection(int(argv[0]))
+    events = socket.socket(fileno=int(argv[1]))
+    return _Server(requests, events).serve()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

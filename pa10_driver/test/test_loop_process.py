@@ -1,0 +1,165 @@
+"""The servo loop in its own process: requests, refusals, status, snapshots, and either side dying."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from pa10_driver.backend import BackendError
+from pa10_driver.controller import CommandRefused, ControllerConfig, Mode
+from pa10_driver.loop_process import LoopProcess, LoopSpec, build_loop
+from pa10_kinematics import load_model
+
+MODEL = load_model()
+WAIT = 30.0
+
+
+def spec(**overrides) -> LoopSpec:
+    values = dict(backend='sim', model_preset='pa10_7c', params={'initial_positions': list(MODEL.ready_pose)},
+                  controller=ControllerConfig(), enabled=True, period=0.002, notify_period=0.002)
+    values.update(overrides)
+    return LoopSpec(**values)
+
+
+def wait_until(predicate, timeout: float, what: str):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.005)  # polling a condition, bounded by the deadline
+    raise AssertionError(f'timed out waiting for {what}')
+
+
+@pytest.fixture
+def loop():
+    lp = LoopProcess(spec())
+    lp.start()
+    yield lp
+    lp.stop()
+
+
+def test_build_loop_matches_the_spec():
+    sl = build_loop(spec(enabled=False, notify_period=0.01))
+    assert sl.backend_name == 'sim' and sl.notify_period == 0.01
+    assert not sl.controller.enabled
+
+
+def test_snapshots_stream_and_commands_move_the_arm(loop):
+    seen = threading.Event()
+    loop.on_snapshot = seen.set
+    assert seen.wait(WAIT)
+    first = loop.snapshot
+    assert first.cycle > 0 and first.state.position.shape == (7,)
+    assert loop.call('request_mode', int(Mode.VELOCITY)) == Mode.VELOCITY
+    q0 = loop.snapshot.state.position.copy()
+
+    def moved():
+        loop.call('command_velocity', np.array([6]), np.array([0.5]), time.monotonic(), reply=False)
+        return loop.snapshot.state.position[6] - q0[6] > 0.02
+
+    wait_until(moved, WAIT, 'W2 to move under the velocity stream')
+    status = loop.status()
+    assert status.process and status.controller.mode == Mode.VELOCITY
+    assert status.controller.counters.commands_accepted > 0
+    assert status.stats.cycles > 10 and status.stats.period_target == 0.002
+
+
+def test_refusals_answer_the_caller_or_reach_on_refused(loop):
+    with pytest.raises(CommandRefused, match='unknown mode'):
+        loop.call('request_mode', 42)
+    with pytest.raises(CommandRefused, match='no controller method'):
+        loop.call('_switch', Mode.HOLD)
+    refused: list[str] = []
+    got = threading.Event()
+    loop.on_refused = lambda reason: (refused.append(reason), got.set())
+    # HOLD mode: a velocity command is the wrong mode, refused without a reply
+    loop.call('command_velocity', np.array([0]), np.array([0.1]), time.monotonic(), reply=False)
+    assert got.wait(WAIT)
+    assert 'refused in mode HOLD' in refused[0]
+    wait_until(lambda: loop.status().controller.counters.commands_wrong_mode == 1, WAIT, 'the wrong-mode count')
+    # a malformed request reaches on_refused too, and the loop keeps running
+    got.clear()
+    loop.call('command_velocity', 'not', 'arrays', reply=False)
+    assert got.wait(WAIT)
+    assert loop.running and loop.call('request_mode', int(Mode.HOLD)) == Mode.HOLD
+
+
+def test_estop_latches_in_the_process(loop):
+    loop.call('estop')
+    status = loop.status()
+    assert status.controller.estop_latched and not status.controller.enabled
+    with pytest.raises(CommandRefused, match='e-stop latched'):
+        loop.call('enable')
+    wait_until(lambda: loop.snapshot.state.brake_on.all(), WAIT, 'brakes on after the e-stop')
+    loop.call('reset')
+    loop.call('enable')
+    assert loop.status().controller.enabled
+
+
+def test_live_settings_reach_the_controller(loop):
+    loop.call('configure', command_timeout=0.3)
+    assert loop.status().controller.config.command_timeout == 0.3
+    with pytest.raises(CommandRefused, match='unknown controller settings'):
+        loop.call('configure', nonsense=1.0)
+
+
+def test_a_backend_that_cannot_open_is_a_backend_error():
+    lp = LoopProcess(spec(backend='nonsense'))
+    with pytest.raises(BackendError, match='unknown backend'):
+        lp.start()
+    assert not lp.running
+
+
+def test_a_dead_loop_process_is_a_latched_fault():
+    lp = LoopProcess(spec())
+    lp.start()
+    gone: list[str] = []
+    lp.on_gone = gone.append
+    os.kill(lp.pid, signal.SIGKILL)
+    wait_until(lambda: gone, WAIT, 'the node to notice')
+    status = lp.status()
+    assert status.controller.fault_latched and not status.controller.enabled
+    assert 'exited' in status.controller.fault_message
+    with pytest.raises(CommandRefused, match='gone'):
+        lp.call('enable')
+    lp.stop()
+
+
+def test_sigint_to_the_process_group_leaves_the_loop_running(loop):
+    os.kill(loop.pid, signal.SIGINT)  # what Ctrl-C in a terminal sends to every process of the group
+    c0 = loop.snapshot.cycle
+    wait_until(lambda: loop.snapshot.cycle > c0 + 50, WAIT, 'cycles after SIGINT')
+    assert loop.running
+
+
+def test_the_loop_process_stops_when_the_node_dies():
+    # a node process that starts a loop and is then killed: the loop process must exit by itself
+    code = ('import time; from pa10_driver.controller import ControllerConfig; '
+            'from pa10_driver.loop_process import LoopProcess, LoopSpec; '
+            "lp = LoopProcess(LoopSpec('sim', 'pa10_7c', {}, ControllerConfig(), True, 0.002, 0.002)); "
+            'lp.start(); print(lp.pid, flush=True); time.sleep(600)')
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
+    node = subprocess.Popen([sys.executable, '-P', '-c', code], stdout=subprocess.PIPE, text=True, env=env)
+    try:
+        child = int(node.stdout.readline())
+        node.kill()
+        node.wait(WAIT)
+
+        def child_gone():
+            try:
+                with open(f'/proc/{child}/stat', encoding='ascii') as f:
+                    return f.read().rsplit(')', 1)[1].split()[0] in ('Z', 'X')  # exited, not yet reaped
+            except FileNotFoundError:
+                return True
+
+        wait_until(child_gone, WAIT, 'the loop process to exit after its node died')
+    finally:
+        node.kill()
