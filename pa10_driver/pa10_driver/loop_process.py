@@ -33,6 +33,7 @@ import os
 import pickle
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -40,12 +41,56 @@ from collections.abc import Callable, Mapping
 from multiprocessing.connection import Connection
 from typing import Any
 
-from pa10_driver.backend import BackendError
+import numpy as np
+
+from pa10_driver.backend import N_AXES, ArmState, AxisCommand, BackendError
 from pa10_driver.controller import CommandRefused, Controller, ControllerConfig, ControllerStatus, Counters
 from pa10_driver.servo_loop import LoopSnapshot, LoopStats, LoopStatus, ServoLoop
 
-#: Largest event datagram [bytes] (a snapshot is ~2 KB, a status ~1.5 KB).
+#: Largest event datagram [bytes] (a snapshot is 0.5 KB, a status ~1.5 KB).
 _EVENT_SIZE = 1 << 16
+
+# A snapshot datagram: b'S', then cycle, wall time, the ArmState (position, velocity, effort,
+# stamp, powered, brake_on, alarm_codes, comm_alarm_code, at_limit, missed) and the AxisCommand
+# (mode, value, servo_on, brake_on), then the fault text (UTF-8). Packed by hand because it is sent
+# 500 times a second: pickling the numpy arrays costs ~60 µs of the 2 ms cycle, this ~6 µs. Any other
+# event is b'P' + a pickle.
+_SNAP = struct.Struct(f'<qq{3 * N_AXES}dd{2 * N_AXES}?{N_AXES}qq{N_AXES}??{N_AXES}q{N_AXES}d{2 * N_AXES}?')
+
+
+def encode_snapshot(snap: LoopSnapshot) -> bytes:
+    """The snapshot datagram of ``snap`` (see :func:`decode_snapshot`)."""
+    st, cmd = snap.state, snap.command
+    return b'S' + _SNAP.pack(
+        snap.cycle, snap.wall_time_ns, *st.position.tolist(), *st.velocity.tolist(), *st.effort.tolist(),
+        float(st.stamp), *np.asarray(st.powered, dtype=bool).tolist(), *np.asarray(st.brake_on, dtype=bool).tolist(),
+        *np.asarray(st.alarm_codes, dtype=np.int64).tolist(), int(st.comm_alarm_code),
+        *np.asarray(st.at_limit, dtype=bool).tolist(), bool(st.missed),
+        *np.asarray(cmd.mode, dtype=np.int64).tolist(), *np.asarray(cmd.value, dtype=float).tolist(),
+        *np.asarray(cmd.servo_on, dtype=bool).tolist(), *np.asarray(cmd.brake_on, dtype=bool).tolist(),
+    ) + st.fault.encode('utf-8', 'replace')
+
+
+def decode_snapshot(data: bytes) -> LoopSnapshot:
+    """The :class:`LoopSnapshot` of a datagram made by :func:`encode_snapshot`."""
+    n = N_AXES
+    v = _SNAP.unpack_from(data, 1)
+    fault = data[1 + _SNAP.size:].decode('utf-8', 'replace')
+    f = np.array(v[2:2 + 3 * n], dtype=float).reshape(3, n)
+    i = 3 * n + 3
+    flags = np.array(v[i:i + 2 * n], dtype=bool).reshape(2, n)
+    i += 2 * n
+    alarms = np.array(v[i:i + n], dtype=int)
+    comm, i = v[i + n], i + n + 1
+    at_limit, missed, i = np.array(v[i:i + n], dtype=bool), v[i + n], i + n + 1
+    state = ArmState(position=f[0], velocity=f[1], effort=f[2], stamp=v[2 + 3 * n], powered=flags[0],
+                     brake_on=flags[1], alarm_codes=alarms, comm_alarm_code=comm, at_limit=at_limit,
+                     fault=fault, missed=missed)
+    mode = np.array(v[i:i + n], dtype=int)
+    value = np.array(v[i + n:i + 2 * n], dtype=float)
+    cflags = np.array(v[i + 2 * n:i + 4 * n], dtype=bool).reshape(2, n)
+    command = AxisCommand(mode=mode, value=value, servo_on=cflags[0], brake_on=cflags[1])
+    return LoopSnapshot(state, command, v[0], v[1])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -279,7 +324,7 @@ class LoopProcess:
             if not data:
                 break
             try:
-                self._dispatch(pickle.loads(data))
+                self._dispatch(('snap', decode_snapshot(data)) if data[:1] == b'S' else pickle.loads(data[1:]))
             except Exception as exc:  # noqa: BLE001 - a publisher problem must not end the event thread
                 self.error = self.error or f'loop event handling: {type(exc).__name__}: {exc}'
         rc = self._proc.wait() if self._proc is not None else None
@@ -325,8 +370,8 @@ class _Server:
         self.loop: ServoLoop | None = None
         self.dropped = 0
 
-    def emit(self, msg: tuple, wait: bool = True) -> None:
-        data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+    def emit(self, msg: tuple | bytes, wait: bool = True) -> None:
+        data = msg if isinstance(msg, bytes) else b'P' + pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
         try:
             self.events.send(data, 0 if wait else socket.MSG_DONTWAIT)
         except BlockingIOError:
@@ -345,7 +390,7 @@ class _Server:
             self.emit(('error', str(exc)))
             return 1
         self.loop = loop
-        loop.on_snapshot = lambda: self.emit(('snap', loop.snapshot), wait=False)
+        loop.on_snapshot = lambda: self.emit(encode_snapshot(loop.snapshot), wait=False)
         loop.on_refused = lambda reason: self.emit(('refused', reason))
         self.emit(('ready', loop.snapshot, loop.backend.name))
         try:

@@ -163,3 +163,26 @@ def test_the_loop_process_stops_when_the_node_dies():
         wait_until(child_gone, WAIT, 'the loop process to exit after its node died')
     finally:
         node.kill()
+
+
+def test_the_snapshot_datagram_round_trips_every_field():
+    from pa10_driver.backend import ArmState, AxisCommand
+    from pa10_driver.loop_process import decode_snapshot, encode_snapshot
+    from pa10_driver.servo_loop import LoopSnapshot
+
+    rng = np.random.default_rng(3)
+    state = ArmState(position=rng.normal(size=7), velocity=rng.normal(size=7), effort=rng.normal(size=7),
+                     stamp=12.5, powered=rng.random(7) > 0.5, brake_on=rng.random(7) > 0.5,
+                     alarm_codes=rng.integers(0, 0xFFFF, 7), comm_alarm_code=0x1234, at_limit=rng.random(7) > 0.5,
+                     fault='3 replies missed: ε', missed=True)
+    command = AxisCommand(mode=rng.integers(0, 2, 7), value=rng.normal(size=7), servo_on=rng.random(7) > 0.5,
+                          brake_on=rng.random(7) > 0.5)
+    snap = LoopSnapshot(state, command, 123456, 1_700_000_000_123_456_789)
+    back = decode_snapshot(encode_snapshot(snap))
+    assert (back.cycle, back.wall_time_ns) == (snap.cycle, snap.wall_time_ns)
+    for name in ('position', 'velocity', 'effort', 'powered', 'brake_on', 'alarm_codes', 'at_limit'):
+        np.testing.assert_array_equal(getattr(back.state, name), getattr(state, name), err_msg=name)
+    assert (back.state.stamp, back.state.comm_alarm_code, back.state.fault, back.state.missed) == \
+        (12.5, 0x1234, state.fault, True)
+    for name in ('mode', 'value', 'servo_on', 'brake_on'):
+        np.testing.assert_array_equal(getattr(back.command, name), getattr(command, name), err_msg=name)
