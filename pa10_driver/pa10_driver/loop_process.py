@@ -45,7 +45,7 @@ import numpy as np
 
 from pa10_driver.backend import N_AXES, ArmState, AxisCommand, BackendError
 from pa10_driver.controller import CommandRefused, Controller, ControllerConfig, ControllerStatus, Counters
-from pa10_driver.servo_loop import LoopSnapshot, LoopStats, LoopStatus, ServoLoop
+from pa10_driver.servo_loop import LoopSnapshot, LoopStats, LoopStatus, ServoLoop, set_realtime
 
 #: Largest event datagram [bytes] (a snapshot is 0.5 KB, a status ~1.5 KB).
 _EVENT_SIZE = 1 << 16
@@ -316,6 +316,9 @@ class LoopProcess:
     # ------------------------------------------------------------------------------- events
     def _event_loop(self) -> None:
         assert self._events is not None
+        if self.spec.realtime_priority > 1:
+            # the snapshots are published from here: just below the loop, above everything normal
+            set_realtime(self.spec.realtime_priority - 1)
         while True:
             try:
                 data = self._events.recv(_EVENT_SIZE)
@@ -390,6 +393,8 @@ class _Server:
             self.emit(('error', str(exc)))
             return 1
         self.loop = loop
+        if spec.realtime_priority > 0:
+            set_realtime(spec.realtime_priority)  # this thread takes the interpreter lock beside the loop
         loop.on_snapshot = lambda: self.emit(encode_snapshot(loop.snapshot), wait=False)
         loop.on_refused = lambda reason: self.emit(('refused', reason))
         self.emit(('ready', loop.snapshot, loop.backend.name))

@@ -33,6 +33,20 @@ from pa10_driver.backend import ArmState, AxisCommand, Backend
 from pa10_driver.controller import CommandRefused, Controller, ControllerStatus
 
 
+def set_realtime(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO ``priority``; return '' or why it was refused.
+
+    Every thread that takes the interpreter lock beside the loop thread must run at the loop's
+    priority too: a normal thread preempted while it holds the lock would stall the loop for a
+    scheduler time slice (priority inversion).
+    """
+    try:  # Linux: pid 0 is the calling thread
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        return ''
+    except (AttributeError, OSError) as exc:  # not permitted (no CAP_SYS_NICE) or not Linux
+        return f'SCHED_FIFO {priority} refused: {exc}'
+
+
 @dataclasses.dataclass(frozen=True)
 class LoopStats:
     """Servo-loop statistics (periods over the last ``window`` cycles, counters since start).
@@ -223,11 +237,8 @@ class ServoLoop:
     # ------------------------------------------------------------------------------- the loop
     def _run_loop(self) -> None:
         if self.realtime_priority > 0:
-            try:  # Linux: pid 0 is the calling thread
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.realtime_priority))
-                self.realtime = True
-            except (AttributeError, OSError) as exc:  # not permitted (no CAP_SYS_NICE) or not Linux
-                self.error = f'SCHED_FIFO {self.realtime_priority} refused: {exc}'
+            self.error = set_realtime(self.realtime_priority)
+            self.realtime = not self.error
         period_ns = self._period_ns
         next_deadline = time.monotonic_ns()
         last = next_deadline
