@@ -9,7 +9,7 @@ Prints three tables (and writes JSON to ``bench/results/bench_dynamics.json``). 
    thesis / pinocchio, at random states inside the joint limits.
 2. The control-cycle compute time of the node's core: :meth:`ComputedTorqueController.step` (reference
    interpolation, computed-torque law, saturation) plus filling the effort message, on the E4 profile.
-3. Over DDS (two processes): the node (``loop`` = thread and timer) fed by the simulated driver at
+3. Over DDS (two processes): the node (``loop`` = state, thread and timer) fed by the simulated driver at
    500 Hz if ``pa10_driver driver`` is installed, else by a 500 Hz joint_states publisher in this
    process. Latency = receipt of ``command/effort`` minus its ``header.stamp`` (the stamp of the joint
    state it was computed from, i.e. the measurement); period jitter and compute time as the node
@@ -197,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
           f'median {c["median_us"]:.1f} µs, p99 {c["p99_us"]:.1f} µs (target median <= 50 µs)')
     if not args.no_dds:
         use_driver = _driver_available() and not args.fake_arm
-        for loop in ('thread', 'timer'):
+        for loop in ('state', 'thread', 'timer'):
             try:
                 results['dds'].append(bench_dds(loop, args.seconds, use_driver))
             except Exception as exc:  # noqa: BLE001 - a benchmark reports, never fails

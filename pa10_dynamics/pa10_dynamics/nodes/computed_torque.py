@@ -18,13 +18,14 @@ Interfaces (names from :mod:`pa10_msgs_py.names`, relative to the node's namespa
   mass matrix and gravity vector; ``INVALID_INPUT`` for bad arrays.
 * calls the driver's ``set_mode`` (HOLD) when it enters a fault hold (see below).
 
-Control loop. Callbacks only parse and store the newest state and reference; the loop (a
-dedicated thread with absolute deadlines by default, or an executor timer) feeds them to the
-ROS-free :class:`pa10_dynamics.control.ComputedTorqueController`, publishes its torque and keeps
-statistics. The thread is the default: with joint_states arriving at 500 Hz on the same executor, a
-timer fell further behind (``bench/bench_dynamics.py`` against the sim driver, 6 s each, on the
-shared, loaded 2-core machine: thread 442 commands/s, latency median 2.2 ms, period p99 8.8 ms;
-timer 208 commands/s, latency median 14.5 ms, period p99 16.4 ms).
+Control loop. Callbacks only parse and store the newest state and reference; a control cycle
+feeds them to the ROS-free :class:`pa10_dynamics.control.ComputedTorqueController`, publishes its
+torque and keeps statistics. By default (``loop`` = state) a cycle runs as each ``joint_states``
+message arrives, so the torque goes out one DDS hop after the measurement and reaches the driver
+before its next cycle (a watchdog timer runs a cycle when no state came for two periods, for the
+stale hold). The alternatives run cycles on their own clock, a dedicated thread with absolute
+deadlines or an executor timer, and so add up to one period of sampling delay and beat against
+the driver's cycle (``bench/bench_dynamics.py`` compares the three).
 
 Safe hold. A stale ``joint_states`` stream (nothing valid for ``state_timeout``) or an invalid
 message (NaN, wrong size, unknown names) drops the reference and commands PD plus gravity about the
@@ -77,7 +78,7 @@ from pa10_msgs_py.srv import InverseDynamics, SetMode
 N = len(names.JOINT_NAMES)
 LAWS = tuple(law.value for law in ControlLaw)
 GAIN_MODES = ('natural_frequency', 'per_joint')
-LOOPS = ('thread', 'timer')
+LOOPS = ('state', 'thread', 'timer')
 
 SCHEMA: tuple[Param, ...] = (
     Param('model_preset', 'pa10_7c', 'robot model preset (pa10_model.yaml)', read_only=True,
@@ -107,8 +108,10 @@ SCHEMA: tuple[Param, ...] = (
           (0.0, 1000.0)),
     Param('effort_limit_scale', 1.0, 'fraction of the model torque limits the command is clipped to', '',
           (0.01, 1.0), read_only=True),
-    Param('control_rate', 500.0, 'control loop and command/effort rate', 'Hz', (1.0, 2000.0), read_only=True),
-    Param('loop', 'thread', 'where the control loop runs: a dedicated thread or an executor timer',
+    Param('control_rate', 500.0, 'control rate of the thread and timer loops; with loop state, the rate of the '
+          'watchdog that keeps commanding the hold when joint_states stop', 'Hz', (1.0, 2000.0), read_only=True),
+    Param('loop', 'state', 'when a control cycle runs: on each joint_states message (state; lowest latency, '
+          'in step with the driver), on a dedicated thread or on an executor timer at control_rate',
           read_only=True, choices=LOOPS),
     Param('state_timeout', 0.1, 'joint_states older than this trigger the safe hold (the driver times out '
           'commands after 0.1 s too)', 's', (0.001, 10.0)),
@@ -252,7 +255,13 @@ class ComputedTorqueNode(Node):
         self._pub_lock = threading.Lock()
         self._closing = False
         self._thread: threading.Thread | None = None
-        if cfg['loop'] == 'timer':
+        self._on_state_cycle = cfg['loop'] == 'state'
+        self._last_cycle = time.monotonic()
+        if cfg['loop'] == 'state':
+            # a cycle per measurement; the watchdog runs one when none came for 2 periods, so that a
+            # stale stream still ends in the commanded hold
+            self.create_timer(self.period, self._watchdog)
+        elif cfg['loop'] == 'timer':
             self.create_timer(self.period, self._cycle)
         else:
             self._thread = threading.Thread(target=self._run_thread, name='computed_torque-loop', daemon=True)
@@ -284,6 +293,8 @@ class ComputedTorqueNode(Node):
             stamp_ns = self.get_clock().now().nanoseconds
         with self._lock:
             self._latest_state = (q, qd, stamp_ns * 1e-9, t_recv, stamp_ns)
+        if self._on_state_cycle:
+            self._cycle()
 
     def _on_reference(self, msg: JointTrajectory) -> None:
         # "Now" on the reference clock is the stamp of the newest state (the measurement clock; the
@@ -328,8 +339,12 @@ class ComputedTorqueNode(Node):
             elif delay < -self.period:
                 next_t = time.monotonic()  # late by more than a cycle: re-anchor, never burst
 
+    def _watchdog(self) -> None:
+        if time.monotonic() - self._last_cycle > 2.0 * self.period:
+            self._cycle()
+
     def _cycle(self) -> None:
-        t0 = time.monotonic()
+        t0 = self._last_cycle = time.monotonic()
         with self._pub_lock:
             if self._closing or not self.context.ok():
                 return  # shutting down (Ctrl-C shuts the context down before destroy_node)
