@@ -307,8 +307,14 @@ try:  # the LAPACK gufunc behind numpy.linalg.eigh, without its ~10 µs of argum
 
     def _eigvalsh(M: np.ndarray) -> np.ndarray:
         return _ul.eigvalsh_lo(M, signature='d->d')
+
+    def _solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        return _ul.solve(A, B, signature='dd->d')
 except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
-    _eigh, _eigvalsh = np.linalg.eigh, np.linalg.eigvalsh
+    _eigh, _eigvalsh, _solve = np.linalg.eigh, np.linalg.eigvalsh, np.linalg.solve
+
+#: Identity (6, 6), for the damped system.
+_EYE6 = np.eye(6)
 
 def thesis_velocity(J: np.ndarray, v: np.ndarray) -> np.ndarray:
     """The thesis's minimum-norm joint velocity ``Jᵀ (J Jᵀ)⁻¹ v`` [rad/s] for a ``(6,)`` twist."""
@@ -343,11 +349,20 @@ def dls_velocity(J: np.ndarray, v: np.ndarray, damping_threshold: float, max_dam
 
 
 def _dls(J: np.ndarray, v: np.ndarray | Sequence[float], damping_threshold: float, max_damping: float,
-         J_psi: np.ndarray | None, psi_rate: float,
-         arm_angle_damping: float) -> tuple[list[float], list[float], float, float, float, float]:
-    """:func:`dls_velocity` with lists: ``(q̇, null-space part, σ_min, σ_max, λ², κ_v)``."""
+         J_psi: np.ndarray | None, psi_rate: float, arm_angle_damping: float,
+         dirs: list | None = None, keep: list | None = None) -> tuple[list[float], list[float], float, float, float,
+                                                                     float]:
+    """:func:`dls_velocity` with lists: ``(q̇, null-space part, σ_min, σ_max, λ², κ_v)``.
+
+    ``dirs``, if given, receives ``[u_min, u_max]``: the left singular vectors (6 floats each) of
+    the smallest and the largest singular value (the warm start of :meth:`Servo._dls_warm`);
+    ``keep``, if given, receives what :func:`_with_null_space` keeps.
+    """
     # One eigendecomposition, then few, larger numpy products; the 6- and 7-vectors in floats.
     lam, V = _eigh(J @ J.T)
+    if dirs is not None:
+        Vt = V.T
+        dirs[:] = [Vt[0].tolist(), Vt[-1].tolist()]
     lamL = lam.tolist()
     l_min, l_max = lamL[0], lamL[-1]
     s_min = math.sqrt(l_min if l_min > 0.0 else 0.0)
@@ -369,12 +384,31 @@ def _dls(J: np.ndarray, v: np.ndarray | Sequence[float], damping_threshold: floa
     bL = ((J @ J_psi) @ V).tolist()
     C = np.array(([x * y for x, y in zip(inv, aL)], [x * y for x, y in zip(inv, bL)]))
     qdL, ywL = ((C @ V.T) @ J).tolist()
+    qd, null = _with_null_space(qdL, ywL, J_psi, psi_rate, arm_angle_damping, keep)
+    return qd, null, s_min, s_max, lam2, kappa_v
+
+
+def _with_null_space(qdL: list[float], ywL: list[float], J_psi: np.ndarray, psi_rate: float,
+                     arm_angle_damping: float, keep: list | None = None) -> tuple[list[float], list[float]]:
+    """Add the arm-angle term to ``q̇₁`` (module doc, step 4); ``ywL`` is ``J⁺ J J_ψᵀ``.
+
+    Returns ``(q̇, null-space part)``. ``keep``, if given, receives ``[w, J_ψ w, J_ψ q̇₁]`` (the
+    self-motion direction and what a change of the arm-angle rate needs).
+    """
     jpL = J_psi.tolist()
     w = [x - y for x, y in zip(jpL, ywL)]
     m = sum([x * y for x, y in zip(jpL, w)])
-    c = (psi_rate - sum([x * y for x, y in zip(jpL, qdL)])) * m / (m * m + arm_angle_damping)
+    jq = sum([x * y for x, y in zip(jpL, qdL)])
+    c = (psi_rate - jq) * m / (m * m + arm_angle_damping)
     cw = [c * x for x in w]
-    return [x + y for x, y in zip(qdL, cw)], cw, s_min, s_max, lam2, kappa_v
+    if keep is not None:
+        keep[:] = [w, m, jq]
+    return [x + y for x, y in zip(qdL, cw)], cw
+
+
+def _solve_rows(a: list[float], b: list[float]) -> np.ndarray:
+    """``(2, 6)`` array of two 6-lists."""
+    return np.array((a, b))
 
 
 def _condition(J: np.ndarray) -> float:
@@ -469,6 +503,11 @@ class Servo:
         self._ainp.control_interface = ControlInterface.Velocity
         self._ainp.target_acceleration = [0.0]
         self._psi_rate = [0.0, 0.0]  # smoothed ψ̇ [rad/s] and its derivative [rad/s²]
+        # Warm start of the singular values (_dls_warm): the previous cycle's weakest and strongest
+        # directions of J Jᵀ, and the right-hand sides of its solve.
+        self._sv_dirs: list | None = None
+        self._rhs = np.zeros((3, 6))
+        self._keep: list = []  # what the null-space term keeps (_with_null_space)
         self.apply_params()
         self.q: np.ndarray | None = None
         self._history = []
@@ -496,6 +535,7 @@ class Servo:
         self._cinp.max_velocity = [p.max_linear_speed] * 3 + [p.max_angular_speed] * 3
         self._cinp.max_acceleration = [p.cartesian_linear_acceleration] * 3 + [p.cartesian_angular_acceleration] * 3
         self._cinp.max_jerk = [p.cartesian_linear_jerk] * 3 + [p.cartesian_angular_jerk] * 3
+        self._twist_limits = (list(self._cinp.max_acceleration), list(self._cinp.max_jerk))
         self._ainp.max_velocity = [p.max_arm_angle_rate]
         self._ainp.max_acceleration = [p.arm_angle_acceleration]
         self._ainp.max_jerk = [p.arm_angle_jerk]
@@ -509,10 +549,10 @@ class Servo:
                                        + self._lim_lists[4:])))
 
     def _reset_reference(self) -> None:
-        self._p_ref: np.ndarray | None = None
+        self._p_ref: list[float] | None = None  # (3,) as floats, like _p_raw
         self._R_ref: np.ndarray | None = None
         self._psi_ref: float | None = None
-        self._p_raw: np.ndarray | None = None
+        self._p_raw: list[float] | None = None
         self._R_raw: np.ndarray | None = None
         self._kind_prev = CommandKind.NONE
         self._twist = [0.0] * 6
@@ -676,16 +716,16 @@ class Servo:
             if kind is CommandKind.TWIST:
                 v_cmd = self._base_twist_l(command, k)
             if self._p_ref is None:
-                self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
+                self._p_ref, self._R_ref = k.p.tolist(), k.R.copy()
                 # Shared until a command moves them apart (then each gets a new array).
                 self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
             # The smoother follows the commanded twist plus a slow catch-up onto the commanded path
             # (the lag of its own ramps), so the reference is smooth and ends where the command ends.
             assert self._p_raw is not None and self._R_raw is not None
-            p_ref = self._p_ref.tolist()
-            if self._p_raw is not self._p_ref:
-                lag = [a - b for a, b in zip(self._p_raw.tolist(), p_ref)]
+            p_ref = self._p_ref
+            if self._p_raw is not p_ref:
+                lag = [a - b for a, b in zip(self._p_raw, p_ref)]
             else:
                 lag = [0.0] * 3
             if self._R_raw is not self._R_ref:
@@ -698,7 +738,7 @@ class Servo:
             e_p = [a - b for a, b in zip(p_ref, k.p.tolist())]
             e_o = _rotation_error_l(self._R_ref, k.R)
             if e_p[0] * e_p[0] + e_p[1] * e_p[1] + e_p[2] * e_p[2] > p.max_reference_error ** 2:
-                self._p_ref, self._R_ref = k.p.copy(), k.R.copy()
+                self._p_ref, self._R_ref = k.p.tolist(), k.R.copy()
                 self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
                 e_p, e_o = [0.0] * 3, [0.0] * 3
@@ -750,9 +790,8 @@ class Servo:
             kappa = _condition(k.J)
             s_sing = 1.0
         else:
-            qd, null, s_min, s_max, lam2, kappa_v = _dls(k.J, task, p.damping_threshold, p.max_damping,
-                                                         k.J_psi if use_psi else None, psi_des,
-                                                         p.arm_angle_damping)
+            qd, null, s_min, s_max, lam2, kappa_v = self._dls_warm(k.J, task, k.J_psi if use_psi else None,
+                                                                   psi_des)
             if use_psi:
                 # The arm angle is the lower-priority task: where holding it would need more than a
                 # joint's speed limit, it yields (ψ drifts for a while) before the flange slows down.
@@ -820,11 +859,11 @@ class Servo:
         if cartesian and self._p_ref is not None and self._R_ref is not None:
             f = scale * h
             if any(v_cmd[:3]):
-                self._p_raw = np.array([a + f * b for a, b in zip(self._p_raw.tolist(), v_cmd[:3])])
+                self._p_raw = [a + f * b for a, b in zip(self._p_raw, v_cmd[:3])]
             if any(v_cmd[3:]):
                 self._R_raw = _exp_so3([f * x for x in v_cmd[3:]]) @ self._R_raw
             if any(v_ff[:3]):
-                self._p_ref = np.array([a + f * b for a, b in zip(self._p_ref.tolist(), v_ff[:3])])
+                self._p_ref = [a + f * b for a, b in zip(self._p_ref, v_ff[:3])]
             if any(v_ff[3:]):
                 self._R_ref = _exp_so3([f * x for x in v_ff[3:]]) @ self._R_ref
             if scale < 1.0 - 1e-9 or lam2 > 0.0:
@@ -832,7 +871,7 @@ class Servo:
                 # follows the arm (no error builds up that would later push into the singularity
                 # or the limit).
                 v_now = (k.J @ np.array(v_mean)).tolist()
-                self._p_ref = np.array([a + h * b for a, b in zip(k.p.tolist(), v_now[:3])])
+                self._p_ref = [a + h * b for a, b in zip(k.p.tolist(), v_now[:3])]
                 self._R_ref = _exp_so3([h * x for x in v_now[3:]]) @ k.R
                 self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 if scale <= 0.0:  # halted: a new command ramps up from rest
@@ -847,6 +886,59 @@ class Servo:
                             math.sqrt(e_o[0] * e_o[0] + e_o[1] * e_o[1] + e_o[2] * e_o[2]), moving)
         self.last = out_s
         return out_s
+
+    def _dls_warm(self, J: np.ndarray, v: list[float], J_psi: np.ndarray | None,
+                  psi_rate: float) -> tuple[list[float], list[float], float, float, float, float]:
+        """:func:`_dls` of this cycle from one 6×6 solve instead of an eigendecomposition.
+
+        ``J Jᵀ [x_v, x_ψ, y] = [v, J J_ψᵀ, u_min]`` gives the undamped solutions and one step of
+        inverse iteration from the previous cycle's weakest direction ``u_min``, whose Rayleigh
+        quotient ``u·y / y·y`` estimates σ_min² (from above, with an error quadratic in that of
+        ``u_min``); one step of power iteration from the previous strongest direction estimates
+        σ_max² (from below). J changes little in a cycle, so the directions stay converged; near a
+        singularity the gap to the next singular value is large and one step converges further.
+        Where a decision depends on the singular values (σ_min near the damping threshold, κ_v
+        near ``singularity_lower``) the cycle takes the exact eigendecomposition instead, so damping
+        and deceleration are those of :func:`_dls`; elsewhere only the reported κ is estimated.
+        """
+        p = self.params
+        dirs = self._sv_dirs
+        if dirs is None:
+            dirs = self._sv_dirs = []
+            return _dls(J, v, p.damping_threshold, p.max_damping, J_psi, psi_rate, p.arm_angle_damping, dirs,
+                        self._keep)
+        A = J @ J.T
+        B = self._rhs
+        B[0] = v
+        if J_psi is not None:
+            B[1] = J @ J_psi
+        B[2] = dirs[0]
+        xv, xb, y = _solve(A, B.T).T.tolist()
+        u_min, u_max = dirs
+        xy = sum([a * b for a, b in zip(u_min, y)])
+        yy = sum([b * b for b in y])
+        z = (A @ np.array(u_max)).tolist()
+        l_max = sum([a * b for a, b in zip(u_max, z)])
+        vv = sum([a * a for a in v])
+        vx = sum([a * b for a, b in zip(v, xv)])
+        if not (xy > 0.0 and yy > 0.0 and l_max > 0.0):  # degenerate: the exact decomposition
+            return _dls(J, v, p.damping_threshold, p.max_damping, J_psi, psi_rate, p.arm_angle_damping, dirs,
+                        self._keep)
+        l_min = xy / yy
+        kappa_v = math.sqrt(max(l_max * vx / vv, 1.0)) if vv > 0.0 else 1.0
+        eps = p.damping_threshold
+        if l_min < 4.0 * eps * eps or kappa_v > 0.8 * p.singularity_lower:
+            return _dls(J, v, eps, p.max_damping, J_psi, psi_rate, p.arm_angle_damping, dirs, self._keep)
+        fy = 1.0 / math.sqrt(yy)
+        fz = 1.0 / math.sqrt(sum([b * b for b in z]))
+        dirs[0] = [b * fy for b in y]
+        dirs[1] = [b * fz for b in z]
+        qdL, ywL = (_solve_rows(xv, xb) @ J).tolist()
+        s_min, s_max = math.sqrt(l_min), math.sqrt(l_max)
+        if J_psi is None:
+            return qdL, [0.0] * N_JOINTS, s_min, s_max, 0.0, kappa_v
+        qd, null = _with_null_space(qdL, ywL, J_psi, psi_rate, p.arm_angle_damping, self._keep)
+        return qd, null, s_min, s_max, 0.0, kappa_v
 
     def _ruckig_step(self, q: np.ndarray, target: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Jerk-limited step of the commanded joint state toward ``target`` velocities (ruckig)."""
@@ -897,6 +989,17 @@ class Servo:
         target = [0.0] * 6 if v is None else (v.tolist() if isinstance(v, np.ndarray) else list(v))
         if target == self._twist and not any(self._twist_acc):  # steady: the ramp is at its target
             return target
+        cur, acc = self._twist, self._twist_acc
+        a_direct = [(a - b) / h for a, b in zip(target, cur)]
+        amax, jmax = self._twist_limits
+        for a, b, am, jm in zip(a_direct, acc, amax, jmax):
+            if not (abs(a) <= am and abs(a - b) <= jm * h):
+                break
+        else:
+            # Reachable within the acceleration and jerk limits in this cycle (the slow catch-up
+            # onto the path while the command is steady): take it, as the joint smoothing does.
+            self._twist, self._twist_acc = target, a_direct
+            return [0.5 * (a + b) for a, b in zip(cur, target)]
         inp, out = self._cinp, self._cout
         if self._cotg.delta_time != h:
             self._cotg.delta_time = h

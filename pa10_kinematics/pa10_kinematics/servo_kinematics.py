@@ -112,18 +112,27 @@ def _finish(q, model: Pa10Model, d_se: float, d_ew: float, d_wf: float) -> Servo
     ex, ey, ez = d_se * z2[0], d_se * z2[1], d_se * z2[2]
     wx, wy, wz = ex + d_ew * z4[0], ey + d_ew * z4[1], ez + d_ew * z4[2]
     px, py, pz = wx + d_wf * z7[0], wy + d_wf * z7[1], wz + d_wf * z7[2]
-    # Geometric Jacobian, column i: [z_{i-1} × (p − o_{i-1}); z_{i-1}].
-    Jl: list[float] = []
-    for i in range(7):
-        ax, ay, az = zs[i]
-        if i < 3:
-            rx, ry, rz = px, py, pz
-        elif i < 5:
-            rx, ry, rz = px - ex, py - ey, pz - ez
-        else:
-            rx, ry, rz = px - wx, py - wy, pz - wz
-        Jl += (ay * rz - az * ry, az * rx - ax * rz, ax * ry - ay * rx, ax, ay, az)
-    J = np.array(Jl).reshape(7, 6).T
+    # Geometric Jacobian, column i: [z_{i-1} × (p − o_{i-1}); z_{i-1}] (the lever arms: from the
+    # shoulder for joints 1-3, the elbow for 4-5, the wrist for 6-7), written out.
+    ax, ay, az = zs[0]
+    bx, by, bz = zs[1]
+    cx, cy, cz = zs[2]
+    dx, dy, dz = zs[3]
+    fx, fy, fz = zs[4]
+    gx, gy, gz = zs[5]
+    hx, hy, hz = zs[6]
+    sx, sy, sz = px - ex, py - ey, pz - ez
+    tx, ty, tz = px - wx, py - wy, pz - wz
+    J = np.array((
+        (ay * pz - az * py, by * pz - bz * py, cy * pz - cz * py, dy * sz - dz * sy, fy * sz - fz * sy,
+         gy * tz - gz * ty, hy * tz - hz * ty),
+        (az * px - ax * pz, bz * px - bx * pz, cz * px - cx * pz, dz * sx - dx * sz, fz * sx - fx * sz,
+         gz * tx - gx * tz, hz * tx - hx * tz),
+        (ax * py - ay * px, bx * py - by * px, cx * py - cy * px, dx * sy - dy * sx, fx * sy - fy * sx,
+         gx * ty - gy * tx, hx * ty - hy * tx),
+        (ax, bx, cx, dx, fx, gx, hx),
+        (ay, by, cy, dy, fy, gy, hy),
+        (az, bz, cz, dz, fz, gz, hz)))
     p = np.array((px, py, pz + model.d_bs))
     R = np.array(((xy7[0], xy7[3], z7[0]), (xy7[1], xy7[4], z7[1]), (xy7[2], xy7[5], z7[2])))
     sin_q4 = math.sin(q[3])
