@@ -45,7 +45,7 @@ def bare_loop(seconds: float, freeze_gc: bool, priority: int = 0) -> dict:
 
     model = load_model()
     loop = ServoLoop(SimBackend(model, integration_dt=0.001), Controller(model, ControllerConfig(), enabled=True),
-                     CYCLE, stats_window=int(seconds / CYCLE) + 10, freeze_gc=freeze_gc)
+                     CYCLE, freeze_gc=freeze_gc)
     loop.realtime_priority = priority
     loop.start()
     time.sleep(seconds)  # a benchmark runs for a duration by definition

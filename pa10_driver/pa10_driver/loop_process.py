@@ -47,6 +47,9 @@ from pa10_driver.backend import N_AXES, ArmState, AxisCommand, BackendError
 from pa10_driver.controller import CommandRefused, Controller, ControllerConfig, ControllerStatus, Counters
 from pa10_driver.servo_loop import LoopSnapshot, LoopStats, LoopStatus, ServoLoop, set_realtime
 
+#: Interpreter-lock switch interval of the loop process [s] (see :func:`main`).
+GIL_SWITCH_INTERVAL = 0.0002
+
 #: Largest event datagram [bytes] (a snapshot is 0.5 KB, a status ~1.5 KB).
 _EVENT_SIZE = 1 << 16
 
@@ -461,6 +464,8 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGTERM, on_term)
     _exit_with_parent()
+    # The loop thread waits at most this long for the interpreter lock (default 5 ms: 2.5 cycles).
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     requests = Connection(int(argv[0]))
     events = socket.socket(fileno=int(argv[1]))
     return _Server(requests, events).serve()

@@ -47,9 +47,54 @@ def set_realtime(priority: int) -> str:
         return f'SCHED_FIFO {priority} refused: {exc}'
 
 
+#: Resolution of the period and compute-time histograms [s] (their quantiles are bin upper edges).
+HISTOGRAM_BIN = 10e-6
+#: Range of the histograms [s]; longer periods fall in the last bin (the maximum is kept exactly).
+HISTOGRAM_RANGE = 0.1
+
+
+class DurationHistogram:
+    """Fixed-bin histogram of durations: O(1) to add, a quantile costs one cumulative sum.
+
+    Statistics over millions of cycles without keeping them, and cheap to read: the reader holds
+    the interpreter lock for tens of microseconds, not the milliseconds a sort of a long window
+    takes (which the loop thread would wait for).
+    """
+
+    def __init__(self, bin_width: float = HISTOGRAM_BIN, span: float = HISTOGRAM_RANGE) -> None:
+        self.bin_width = float(bin_width)
+        self.counts = np.zeros(int(math.ceil(span / bin_width)) + 1, dtype=np.int64)
+        self._last = len(self.counts) - 1
+        self.n = 0
+        self.total = 0.0
+        self.max = 0.0
+
+    def add(self, d: float) -> None:
+        """Count one duration ``d`` [s]."""
+        i = int(d / self.bin_width)
+        self.counts[i if i < self._last else self._last] += 1
+        self.n += 1
+        self.total += d
+        if d > self.max:
+            self.max = d
+
+    def mean(self) -> float:
+        """Mean [s] (exact), 0 when empty."""
+        return self.total / self.n if self.n else 0.0
+
+    def quantile(self, q: float) -> float:
+        """The ``q`` quantile (0..1) [s], to one bin (the bin's upper edge, at most :attr:`max`)."""
+        if self.n == 0:
+            return 0.0
+        k = int(np.searchsorted(np.cumsum(self.counts), q * self.n, side='left'))
+        if k >= self._last:
+            return self.max  # the overflow bin: only the maximum is known
+        return min((k + 1) * self.bin_width, self.max)
+
+
 @dataclasses.dataclass(frozen=True)
 class LoopStats:
-    """Servo-loop statistics (periods over the last ``window`` cycles, counters since start).
+    """Servo-loop statistics since start (quantiles to :data:`HISTOGRAM_BIN`).
 
     Attributes:
         cycles: Cycles run.
@@ -57,7 +102,7 @@ class LoopStats:
         late_cycles: Periods longer than 2× nominal.
         max_consecutive_missed: Longest run of missed slots.
         period_target: Nominal period [s].
-        period_mean, period_median, period_p99, period_max: Period statistics [s] (max since start).
+        period_mean, period_median, period_p99, period_max: Period statistics [s] (mean and max exact).
         compute_mean, compute_max: Time from wake-up to the end of the exchange [s].
     """
 
@@ -118,13 +163,12 @@ class ServoLoop:
         backend: The arm.
         controller: The command logic (its methods are called with :meth:`locked` held).
         period: Nominal cycle [s].
-        stats_window: Number of recent periods kept for the median/p99.
         freeze_gc: ``gc.freeze()`` the start-up objects before the loop starts, so collections
             walk fewer objects (the collector stays enabled: rclpy allocates cycles).
     """
 
     def __init__(self, backend: Backend, controller: Controller, period: float = 0.002,
-                 stats_window: int = 30000, freeze_gc: bool = True) -> None:
+                 freeze_gc: bool = True) -> None:
         #: Called with the reason when a command sent with ``reply=False`` is refused (the node logs it).
         self.on_refused: Callable[[str], None] | None = None
         #: Called from the loop thread after a cycle, at most once per :attr:`notify_period` [s] (the
@@ -148,15 +192,13 @@ class ServoLoop:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._periods = np.zeros(int(stats_window))
-        self._computes = np.zeros(int(stats_window))
+        self._periods = DurationHistogram()
+        self._computes = DurationHistogram()
         self._n = 0
         self._missed = 0
         self._late = 0
         self._run = 0
         self._max_run = 0
-        self._max_period = 0.0
-        self._max_compute = 0.0
         self._snapshot: LoopSnapshot | None = None
         self._state: ArmState | None = None
         self.error = ''
@@ -251,8 +293,7 @@ class ServoLoop:
                 self._record_period(dt)
             first = False
             self.step(dt, now)
-            self._computes[(self._n - 1) % len(self._computes)] = comp = (time.monotonic_ns() - now) * 1e-9
-            self._max_compute = max(self._max_compute, comp)
+            self._computes.add((time.monotonic_ns() - now) * 1e-9)
             next_deadline += period_ns
             now2 = time.monotonic_ns()
             if now2 - next_deadline > self.max_catch_up * period_ns:
@@ -307,9 +348,7 @@ class ServoLoop:
         self._snapshot = LoopSnapshot(self._state, AxisCommand.hold(), 0, time.time_ns())
 
     def _record_period(self, p: float) -> None:
-        i = self._n % len(self._periods)
-        self._periods[i] = p
-        self._max_period = max(self._max_period, p)
+        self._periods.add(p)
         if p > 2.0 * self.period:
             self._late += 1
             slots = int(p / self.period) - 1
@@ -326,12 +365,9 @@ class ServoLoop:
         return self._snapshot
 
     def stats(self) -> LoopStats:
-        """Current :class:`LoopStats` (copies the window; call at ≤ a few Hz)."""
-        n = min(self._n, len(self._periods))
-        periods = self._periods[:n].copy() if self._n <= len(self._periods) else self._periods.copy()
-        periods = periods[periods > 0]
-        computes = self._computes[:n].copy()
-        if periods.size == 0:
+        """Current :class:`LoopStats` (cheap: two cumulative sums over the histograms)."""
+        per, comp = self._periods, self._computes
+        if per.n == 0:
             return LoopStats(cycles=self._n, period_target=self.period)
         return LoopStats(
             cycles=self._n,
@@ -339,10 +375,10 @@ class ServoLoop:
             late_cycles=self._late,
             max_consecutive_missed=self._max_run,
             period_target=self.period,
-            period_mean=float(periods.mean()),
-            period_median=float(np.median(periods)),
-            period_p99=float(np.percentile(periods, 99)),
-            period_max=float(self._max_period),
-            compute_mean=float(computes.mean()) if computes.size else 0.0,
-            compute_max=float(self._max_compute),
+            period_mean=per.mean(),
+            period_median=per.quantile(0.5),
+            period_p99=per.quantile(0.99),
+            period_max=per.max,
+            compute_mean=comp.mean(),
+            compute_max=comp.max,
         )

@@ -156,3 +156,19 @@ def test_position_stream_is_followed_without_stopping_at_each_sample():
         s = loop.step(DT, int(t * 1e9)).state
     assert np.max(np.abs(s.velocity)) < 1e-3
     np.testing.assert_allclose(s.position, target, atol=1e-3)
+
+
+def test_duration_histogram_quantiles_match_numpy_to_one_bin():
+    from pa10_driver.servo_loop import HISTOGRAM_BIN, DurationHistogram
+
+    rng = np.random.default_rng(1)
+    d = np.concatenate([rng.normal(0.002, 0.0001, 20000), rng.uniform(0.004, 0.03, 50), [0.25]])
+    h = DurationHistogram()
+    for x in d:
+        h.add(float(x))
+    assert h.n == d.size and h.max == d.max() and h.mean() == pytest.approx(d.mean(), rel=1e-12)
+    for q in (0.5, 0.99, 0.999):
+        exact = np.quantile(d, q, method='inverted_cdf')  # an order statistic, as the histogram counts
+        assert h.quantile(q) - HISTOGRAM_BIN <= exact <= h.quantile(q)
+    assert h.quantile(1.0) == d.max()  # beyond the range: the exact maximum
+    assert DurationHistogram().quantile(0.5) == 0.0
