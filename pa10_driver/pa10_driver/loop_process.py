@@ -375,6 +375,8 @@ class _Server:
         self.events = events
         self.loop: ServoLoop | None = None
         self.dropped = 0
+        self.memory_error = ''
+
 
     def emit(self, msg: tuple | bytes, wait: bool = True) -> None:
         data = msg if isinstance(msg, bytes) else b'P' + pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
@@ -398,6 +400,7 @@ class _Server:
         self.loop = loop
         if spec.realtime_priority > 0:
             set_realtime(spec.realtime_priority)  # this thread takes the interpreter lock beside the loop
+            self.memory_error = lock_memory()
         loop.on_snapshot = lambda: self.emit(encode_snapshot(loop.snapshot), wait=False)
         loop.on_refused = lambda reason: self.emit(('refused', reason))
         self.emit(('ready', loop.snapshot, loop.backend.name))
@@ -425,8 +428,9 @@ class _Server:
                 value = loop.call(method, *args, reply=req != 0, **kwargs)
             elif kind == 'status':
                 value = loop.status()
-                error = value.error or (f'{self.dropped} snapshots dropped (the driver node did not read them)'
-                                        if self.dropped else '')
+                notes = [value.error, self.memory_error,
+                         f'{self.dropped} snapshots dropped (the node did not read them)' if self.dropped else '']
+                error = '; '.join(n for n in notes if n)
                 value = dataclasses.replace(value, error=error, process=True)
             else:
                 raise CommandRefused(f'unknown request {kind!r}')
@@ -442,6 +446,17 @@ class _Server:
             return
         if req:
             self.emit(('reply', req, True, value))
+
+
+def lock_memory() -> str:
+    """``mlockall(MCL_CURRENT | MCL_FUTURE)``: the loop never waits for a page fault; '' or why refused."""
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.mlockall(1 | 2) != 0:
+            return f'mlockall refused: {os.strerror(ctypes.get_errno())} (raise the memlock limit)'
+    except (OSError, AttributeError) as exc:
+        return f'mlockall unavailable: {exc}'
+    return ''
 
 
 def _exit_with_parent() -> None:
