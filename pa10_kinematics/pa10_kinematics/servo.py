@@ -21,7 +21,9 @@ Per cycle, in ``normal`` mode:
    plus ``position_gain · e_p`` and ``orientation_gain · e_o``, the pose error of the commanded state
    against the reference. A start lags smoothly and catches up along the path, a stop ends exactly
    on the commanded end point and holds it, a pure rotation does not move the flange point.
-3. **Damped least squares** through one eigendecomposition ``J Jᵀ = V Λ Vᵀ``:
+3. **Damped least squares** (:func:`dls_velocity`; the cycle itself takes one 6×6 solve with
+   σ_min and σ_max warm-started from the previous cycle, :meth:`Servo._dls_warm`, and the
+   eigendecomposition ``J Jᵀ = V Λ Vᵀ`` only where damping or deceleration depend on them):
    ``q̇₁ = Jᵀ (J Jᵀ + λ² I)⁻¹ v``, with ``λ² = λ_max² (1 − (σ_min/ε)²)`` below ``σ_min < ε`` and 0
    elsewhere (Maciejewski & Klein 1988, Chiaverini 1997): exact pseudo-inverse away from
    singularities, bounded joint speeds near them.
@@ -31,14 +33,26 @@ Per cycle, in ``normal`` mode:
    self-motion direction (the 7-joint arm has a one-dimensional null space), so the flange is not
    disturbed. The hold is the lower-priority task: where it would need more than a joint's speed
    limit it yields first (ψ drifts for a while) before the flange is slowed.
-5. **Singularity deceleration** from the condition number of ``J`` *along the commanded motion*,
-   ``κ_v = σ_max |J⁺ v| / |v|`` (it equals ``κ = σ_max / σ_min`` for a motion along the weakest
-   direction, and is smaller for motions that do not excite it; MoveIt Servo uses κ itself and so
-   locks up also for motions parallel to a singular boundary): scale 1 below ``singularity_lower``,
-   linear down to 0 at ``singularity_hard`` when approaching; when the command leads away from the
-   singularity (``κ`` at a probe state ahead along the motion is smaller), both thresholds are
-   multiplied by ``leaving_singularity_multiplier`` (faster exit). While decelerated or damped the
-   reference follows the arm, so no error builds up that would later push into the singularity.
+5. **Singularity deceleration** from two condition numbers *along the commanded motion*
+   ``κ_v = σ_max |A⁺ v| / |v|`` (it equals ``κ = σ_max / σ_min`` of ``A`` for a motion along the
+   weakest direction, and is smaller for motions that do not excite it; MoveIt Servo uses κ itself
+   and so locks up also for motions parallel to a singular boundary):
+
+   * of the **wrist centre's position task** (``A = J_w``, 3×4, joints 1-4, m/rad): it loses rank
+     only at the stretched or folded elbow, the singularity no self-motion avoids (the elbow angle
+     is fixed by the wrist distance); thresholds ``elbow_singularity_lower/hard``;
+   * of the **task the servo executes**: ``A = J``, or with the arm angle held ``A = [J; J_ψ]``
+     (7×7; it adds the singularities the held ψ creates, e.g. the wrist alignment of a fixed-ψ arm
+     where the self-motion is all wrist spin); thresholds ``singularity_lower/hard``, times
+     ``held_arm_angle_singularity_multiplier`` with the arm angle held. κ of J alone is not a
+     measure of danger for the redundant arm: on the E3 line at ψ = 0 it reaches 27 (σ_min 0.07)
+     while the joints need 4 % of their speed.
+
+   Scale 1 below the lower threshold, linear down to 0 at the hard one when approaching (below
+   ``HALT_SCALE`` it halts); when the command leads away from the singularity (the binding measure
+   is smaller at a probe state ahead along the motion), both thresholds are multiplied by
+   ``leaving_singularity_multiplier`` (faster exit). While decelerated or damped the reference
+   follows the arm, so no error builds up that would later push into the singularity.
 6. **Joint limits**: within ``joint_limit_slowdown`` of the stop point (``joint_limit_margins`` inside
    each limit) a joint may approach only at a speed that falls linearly to zero, never faster than it
    can brake, and near the stop point exponentially; the whole joint velocity is scaled uniformly,
@@ -108,6 +122,9 @@ HISTORY_LENGTH = 100
 
 #: A commanded joint speed below this counts as standing still [rad/s].
 MOVING_THRESHOLD = 1e-6
+
+#: A singularity deceleration scale below this halts [-].
+HALT_SCALE = 0.01
 
 #: Frames a twist may be expressed in.
 TWIST_FRAMES = ('pa10_base_link', 'pa10_flange')
@@ -181,8 +198,8 @@ class ServoParams:
         damping_threshold: ε: damping starts below this smallest singular value of J [m or rad].
         max_damping: λ_max, the damping at σ_min = 0 [m or rad].
         arm_angle_damping: λ_ψ² regularising ``c`` where ψ is barely controllable [-].
-        singularity_lower, singularity_hard: Condition-number thresholds: decelerate from the lower,
-            halt at the hard one [-] (MoveIt Servo's defaults 17 and 30).
+        singularity_lower, singularity_hard: Thresholds of κ_v of the executed task: decelerate from
+            the lower, halt at the hard one [-] (MoveIt Servo's defaults 17 and 30).
         leaving_singularity_multiplier: Both thresholds are multiplied by this when the motion leads
             away from the singularity [-].
         singularity_probe_time: The probe state ahead is ``q + q̇ · this`` [s].
@@ -209,6 +226,11 @@ class ServoParams:
             added to the output velocity in ``normal`` mode: the arm follows the commanded state
             whatever the timing of the command stream (0 switches it off).
         arm_angle_rate_timeout: Age [s] after which a commanded arm-angle rate counts as zero.
+        held_arm_angle_singularity_multiplier: With the arm angle held, ``singularity_lower/hard``
+            apply to κ_v of ``[J; J_ψ]`` times this [-] (module doc, step 5).
+        elbow_singularity_lower, elbow_singularity_hard: Thresholds of κ_v of the wrist centre's
+            position task (the stretched/folded elbow): decelerate from the lower, halt at the hard
+            one [-].
     """
 
     mode: str = 'normal'
@@ -246,6 +268,9 @@ class ServoParams:
     resync_tolerance: float = 0.05
     tracking_gain: float = 10.0
     arm_angle_rate_timeout: float = 0.1
+    held_arm_angle_singularity_multiplier: float = 2.5
+    elbow_singularity_lower: float = 8.0
+    elbow_singularity_hard: float = 15.0
 
     def validate(self) -> None:
         """Raise ``ValueError`` for an inconsistent parameter set."""
@@ -253,6 +278,10 @@ class ServoParams:
             raise InputError(f'mode must be normal or thesis, got {self.mode!r}')
         if not 1.0 <= self.singularity_lower < self.singularity_hard:
             raise InputError('need 1 <= singularity_lower < singularity_hard')
+        if not 1.0 <= self.elbow_singularity_lower < self.elbow_singularity_hard:
+            raise InputError('need 1 <= elbow_singularity_lower < elbow_singularity_hard')
+        if not self.held_arm_angle_singularity_multiplier >= 1.0:
+            raise InputError('held_arm_angle_singularity_multiplier must be >= 1')
         for name in ('joint_limit_margins', 'joint_limit_slowdown'):
             v = np.asarray(getattr(self, name), dtype=float)
             if v.shape != (N_JOINTS,) or np.any(v < 0) or not np.all(np.isfinite(v)):
@@ -404,6 +433,66 @@ def _with_null_space(qdL: list[float], ywL: list[float], J_psi: np.ndarray, psi_
     if keep is not None:
         keep[:] = [w, m, jq]
     return [x + y for x, y in zip(qdL, cw)], cw
+
+
+def _wrist_condition(J_w: Sequence[Sequence[float]], a: Sequence[float], d_wf: float,
+                     v: Sequence[float]) -> tuple[float, float]:
+    """Condition number of the wrist centre's position task, overall and along the commanded twist.
+
+    The wrist centre (shoulder-relative ``e + d_ew z4``) moves with joints 1-4 only, and its
+    distance from the shoulder fixes the elbow angle whatever the arm angle: its Jacobian ``J_w``
+    (3×4, m/rad; ``J_P + [d_wf a]× J_O`` of the flange Jacobian) loses rank only at the stretched
+    or folded elbow, the singularity of the position task that no self-motion avoids
+    (pa10_model.md section 5). The wrist singularities of a held arm angle are not in it (the
+    self-motion can leave those).
+
+    Args:
+        J_w: The wrist centre's Jacobian, 3 rows of 4 (:class:`ServoKinematics` ``J_w``).
+        a: ``(3,)`` flange approach vector (z axis); d_wf: wrist→flange [m].
+        v: ``(6,)`` twist of the flange [m/s, rad/s].
+
+    Returns:
+        ``(κ_w, κ_w,v)``, with ``κ_w,v = σ_max |J_w⁺ v_w| / |v_w|`` (1 for ``v_w = 0``) and
+        ``v_w = v + (d_wf a) × ω`` the wrist centre's velocity; ``inf`` where ``J_w`` loses rank.
+    """
+    r0, r1, r2 = J_w
+    cx, cy, cz = d_wf * a[0], d_wf * a[1], d_wf * a[2]
+    a00 = sum([x * x for x in r0])
+    a11 = sum([x * x for x in r1])
+    a22 = sum([x * x for x in r2])
+    a01 = sum([x * y for x, y in zip(r0, r1)])
+    a02 = sum([x * y for x, y in zip(r0, r2)])
+    a12 = sum([x * y for x, y in zip(r1, r2)])
+    # Eigenvalues of the symmetric 3×3 J_w J_wᵀ in closed form (trigonometric method).
+    qm = (a00 + a11 + a22) / 3.0
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    b00, b11, b22 = a00 - qm, a11 - qm, a22 - qm
+    pp = math.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1) / 6.0)
+    if pp <= 1e-15 * max(qm, 1e-300):
+        l_max = l_min = qm
+    else:
+        det_b = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+                 + a02 * (a01 * a12 - b11 * a02)) / (pp * pp * pp)
+        phi = math.acos(min(1.0, max(-1.0, 0.5 * det_b))) / 3.0
+        l_max = qm + 2.0 * pp * math.cos(phi)
+        l_min = qm + 2.0 * pp * math.cos(phi + 2.0 * math.pi / 3.0)
+    if l_min <= 0.0:
+        return math.inf, math.inf
+    kappa = math.sqrt(l_max / l_min)
+    w0, w1, w2 = v[3], v[4], v[5]
+    v0, v1, v2 = v[0] + cy * w2 - cz * w1, v[1] + cz * w0 - cx * w2, v[2] + cx * w1 - cy * w0
+    vv = v0 * v0 + v1 * v1 + v2 * v2
+    if vv <= 0.0:
+        return kappa, 1.0
+    # v_wᵀ (J_w J_wᵀ)⁻¹ v_w through the adjugate.
+    c00, c11, c22 = a11 * a22 - a12 * a12, a00 * a22 - a02 * a02, a00 * a11 - a01 * a01
+    c01, c02, c12 = a02 * a12 - a01 * a22, a01 * a12 - a02 * a11, a01 * a02 - a00 * a12
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    if det <= 0.0:
+        return math.inf, math.inf
+    vav = (v0 * (c00 * v0 + c01 * v1 + c02 * v2) + v1 * (c01 * v0 + c11 * v1 + c12 * v2)
+           + v2 * (c02 * v0 + c12 * v1 + c22 * v2)) / det
+    return kappa, math.sqrt(max(l_max * vav / vv, 1.0))
 
 
 def _solve_rows(a: list[float], b: list[float]) -> np.ndarray:
@@ -803,8 +892,15 @@ class Servo:
                         message = f'arm-angle hold limited to {alpha:.0%} by joint speed limits'
             kappa = s_max / max(s_min, 1e-300)
             s_sing = 1.0
-            if kappa_v > p.singularity_lower and any(qd):
-                s_sing, code, message = self._singularity_scale(q, np.array(qd), kappa, kappa_v, code, message)
+            if any(qd):
+                kw, kw_v = _wrist_condition(k.J_w, k.R[:, 2].tolist(), self.model.d_wf, task)
+                held = use_psi and bool(self._keep)
+                if held:
+                    kappa_v = self._held_condition(qd, null, s_max, k.J_psi, task)
+                mult = p.held_arm_angle_singularity_multiplier if held else 1.0
+                if kw_v > p.elbow_singularity_lower or kappa_v > p.singularity_lower * mult:
+                    s_sing, code, message = self._singularity_scale(q, np.array(qd), task, held, (kappa, kappa_v, mult),
+                                                                    (kw, kw_v), code, message)
         # Joint limits and velocity limits (uniform scaling keeps the direction).
         lo, hi, _slow, vmax, amax, jmax = self._lim_lists
         s_lim = self._limit_scale_l(qL, [x * s_sing for x in qd])
@@ -1018,21 +1114,69 @@ class Servo:
             self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
         return [x / h for x in out.new_position]
 
-    def _singularity_scale(self, q: np.ndarray, qd: np.ndarray, kappa: float, kappa_v: float,
+    def _held_condition(self, qd: list[float], null: list[float], s_max: float, J_psi: np.ndarray,
+                        v: list[float]) -> float:
+        """Condition number along the motion of the task the servo executes with the arm angle held.
+
+        That task is ``J_a q̇ = (v, ψ̇)`` with ``J_a = [J; J_ψ]`` (7×7); its condition along the
+        twist, ``σ_max(J_a) |J_a⁻¹ (v, 0)| / |v|``, counts the singularities of J and also those
+        the held arm angle adds (the wrist alignment of a fixed-ψ arm, where the self-motion is all
+        wrist spin). ``J_a⁻¹ (v, 0) = q̇₁ − (J_ψ q̇₁ / J_ψ w) w`` from the parts the null-space term
+        kept; ``σ_max(J_a)`` is bounded by ``√(σ_max² + |J_ψ|²)``.
+        """
+        w, m, jq = self._keep
+        vv = sum([x * x for x in v])
+        if vv <= 0.0:
+            return 1.0
+        c = -jq * m / (m * m + self.params.arm_angle_damping)
+        x = [a - b + c * e for a, b, e in zip(qd, null, w)]
+        jp = J_psi.tolist()
+        sa2 = s_max * s_max + sum([y * y for y in jp])
+        return max(math.sqrt(sa2 * sum([y * y for y in x]) / vv), 1.0)
+
+    def _singularity_scale(self, q: np.ndarray, qd: np.ndarray, v: list[float], held: bool,
+                           whole: tuple[float, float, float], wrist: tuple[float, float],
                            code: ServoCode, message: str) -> tuple[float, ServoCode, str]:
-        """Deceleration scale (0..1) near a singularity, and the status (module doc, step 5)."""
+        """Deceleration scale (0..1) near a singularity, and the status (module doc, step 5).
+
+        Two measures, each ``(κ, κ along the motion)``: ``whole`` of the task (J, or ``[J; J_ψ]``
+        when the arm angle is ``held``, :meth:`_held_condition`; thresholds ``singularity_*`` times
+        ``whole[2]``), and ``wrist`` of the wrist centre's position task (:func:`_wrist_condition`;
+        thresholds ``elbow_singularity_*``); the smaller scale binds, and the motion leaves the
+        singularity when that measure is smaller at a probe state ahead than here.
+        """
         p = self.params
         n = float(np.max(np.abs(qd) / self._v_max))
         probe = q + qd * (p.singularity_probe_time / max(n, 1.0))
-        kappa_ahead = _condition(servo_kinematics(probe, self.model).J)
-        leaving = kappa_ahead < kappa
-        lo, hi = p.singularity_lower, p.singularity_hard
-        if leaving:
-            lo, hi = lo * p.leaving_singularity_multiplier, hi * p.leaving_singularity_multiplier
-        s = min(1.0, max(0.0, (hi - kappa_v) / (hi - lo)))
-        if code is not ServoCode.OK:
+        kp = servo_kinematics(probe.tolist(), self.model)
+        s, leaving = 1.0, False
+        for i, (kap, kap_v) in enumerate((whole[:2], wrist)):
+            if i == 0:
+                lo, hi = p.singularity_lower * whole[2], p.singularity_hard * whole[2]
+            else:
+                lo, hi = p.elbow_singularity_lower, p.elbow_singularity_hard
+            if kap_v <= lo:
+                continue
+            if i == 1:
+                ahead = _wrist_condition(kp.J_w, kp.R[:, 2].tolist(), self.model.d_wf, v)[0]
+            elif held:
+                kn = servo_kinematics(q.tolist(), self.model)
+                kap = _condition(np.vstack((kn.J, kn.J_psi)))
+                ahead = _condition(np.vstack((kp.J, kp.J_psi)))
+            else:
+                ahead = _condition(kp.J)
+            away = ahead < kap
+            if away:
+                lo, hi = lo * p.leaving_singularity_multiplier, hi * p.leaving_singularity_multiplier
+            si = min(1.0, max(0.0, (hi - kap_v) / (hi - lo)))
+            if si < HALT_SCALE:  # the linear ramp would approach hard only exponentially: halt
+                si = 0.0
+            if si < s or (si == s and not away):
+                s, leaving = si, away
+        if code is not ServoCode.OK or s >= 1.0 and not leaving:
             return s, code, message
-        what = f'(condition {kappa:.1f}, along the motion {kappa_v:.1f})'
+        what = (f'(condition {whole[0]:.1f}, along the motion {whole[1]:.1f}; of the wrist centre '
+                f'{wrist[0]:.1f}, along the motion {wrist[1]:.1f})')
         if leaving:
             return s, ServoCode.LEAVING_SINGULARITY, f'leaving a singularity {what}'
         if s <= 0.0:

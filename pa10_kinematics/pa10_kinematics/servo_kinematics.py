@@ -56,6 +56,8 @@ class ServoKinematics:
         J_psi: ``(7,)`` ``∂ψ/∂q`` [-] (zeros when ψ is undefined).
         psi_valid: ψ and J_psi are defined here.
         sin_q4: sin of the elbow angle (0 at the stretched/folded singularity) [-].
+        J_w: The wrist centre's position Jacobian (joints 1-4; joints 5-7 do not move it) as three
+            rows of 4 floats [m/rad], base frame.
     """
 
     p: np.ndarray
@@ -65,6 +67,7 @@ class ServoKinematics:
     J_psi: np.ndarray
     psi_valid: bool
     sin_q4: float
+    J_w: tuple[tuple[float, ...], ...] = ()
 
 
 def servo_kinematics(q: np.ndarray | list[float], model: Pa10Model) -> ServoKinematics:
@@ -137,7 +140,12 @@ def _finish(q, model: Pa10Model, d_se: float, d_ew: float, d_wf: float) -> Servo
     R = np.array(((xy7[0], xy7[3], z7[0]), (xy7[1], xy7[4], z7[1]), (xy7[2], xy7[5], z7[2])))
     sin_q4 = math.sin(q[3])
     psi, J_psi, valid = _arm_angle(zs, ex, ey, ez, wx, wy, wz, d_ew, d_se + d_ew, sin_q4)
-    return ServoKinematics(p=p, R=R, J=J, psi=psi, J_psi=J_psi, psi_valid=valid, sin_q4=sin_q4)
+    # Wrist centre: columns z_{j-1} × (w − o_{j-1}), o = shoulder for joints 1-3, elbow for joint 4.
+    ux, uy, uz = wx - ex, wy - ey, wz - ez
+    J_w = ((ay * wz - az * wy, by * wz - bz * wy, cy * wz - cz * wy, dy * uz - dz * uy),
+           (az * wx - ax * wz, bz * wx - bx * wz, cz * wx - cx * wz, dz * ux - dx * uz),
+           (ax * wy - ay * wx, bx * wy - by * wx, cx * wy - cy * wx, dx * uy - dy * ux))
+    return ServoKinematics(p=p, R=R, J=J, psi=psi, J_psi=J_psi, psi_valid=valid, sin_q4=sin_q4, J_w=J_w)
 
 
 def _arm_angle(zs, ex, ey, ez, wx, wy, wz, d_ew, reach, sin_q4):

@@ -395,3 +395,75 @@ def test_arm_angle_hold_yields_to_joint_speed_limits_before_the_flange_slows():
     part = np.zeros(7)
     qd, *_ = dls_velocity(k.J, np.zeros(6), 0.02, 0.02, k.J_psi, 0.2, 0.0, part)
     assert np.allclose(qd, part) and abs(k.J_psi @ part - 0.2) < 1e-9
+
+
+# --- per-cycle shortcuts equal their definitions ----------------------------------------------------
+
+def test_wrist_centre_jacobian_and_condition_match_their_definitions():
+    from pa10_kinematics.servo import _wrist_condition
+
+    rng = np.random.default_rng(9)
+    worst = 0.0
+    for _ in range(200):
+        q = rng.uniform(M.q_min, M.q_max)
+        k = servo_kinematics(q, M)
+        a = k.R[:, 2]
+        Jw = (k.J[:3] + np.cross(M.d_wf * a, k.J[3:], axisa=0, axisb=0, axisc=0))[:, :4]
+        assert np.allclose(np.array(k.J_w), Jw, atol=1e-12)
+        v = rng.normal(size=6)
+        vw = v[:3] + np.cross(M.d_wf * a, v[3:])
+        sv = np.linalg.svd(Jw, compute_uv=False)
+        kappa_v = max(sv[0] * np.linalg.norm(np.linalg.pinv(Jw) @ vw) / np.linalg.norm(vw), 1.0)
+        kw, kw_v = _wrist_condition(k.J_w, a.tolist(), M.d_wf, v.tolist())
+        worst = max(worst, abs(kw / (sv[0] / sv[-1]) - 1.0), abs(kw_v / kappa_v - 1.0))
+    assert worst < 1e-6  # closed-form 3x3 eigenvalues vs SVD, relative
+
+
+def test_warm_started_singular_values_track_the_eigendecomposition():
+    """The servo's per-cycle σ estimates (one solve, warm-started) against the exact κ of J."""
+    from pa10_kinematics.servo import _condition
+
+    s = Servo(model=M)
+    s.reset(start_pose(math.pi / 6, (0.6, -0.1, 0.5)))
+    cmd = twist_cmd([0.0, 0.05, 0.05, 0.0, 0.1, 0.0])
+    worst = 0.0
+    for i in range(1500):
+        q = s.q.copy()
+        out = s.step(cmd(i * DT), i * DT)
+        worst = max(worst, abs(out.condition_number / _condition(jacobian(q, M)) - 1.0))
+    assert worst < 1e-2  # relative (σ_max by one power step a cycle); damping and deceleration use the exact
+    # decomposition wherever they act
+
+
+# --- singularities the arm angle hold can or cannot leave ------------------------------------------
+
+def test_line_at_arm_angle_zero_is_not_decelerated_far_from_a_singularity():
+    """E3c at ψ = 0: κ of J reaches ~27 (σ_min 0.07), yet the joints need 4 % of their speed."""
+    s = Servo(model=M)
+    p0 = np.array([0.6, -0.1, 0.5])
+    s.reset(start_pose(0.0, p0))
+    v = np.array([0.0, 0.02, 0.02, 0.0, 0.0, 0.0])
+    outs = run(s, twist_cmd(v), 10.0)
+    run(s, none_cmd, 2.0, 10.0)
+    assert all(o.code is ServoCode.OK for o in outs)
+    assert max(o.condition_number for o in outs) > 20.0
+    assert np.linalg.norm(fk(s.q, M)[:3, 3] - (p0 + 10.0 * v[:3])) < 1e-5  # on the end point, 10 µm
+    assert abs(math.remainder(arm_angle(s.q, M), 2 * math.pi)) < 1e-4
+
+
+def test_held_arm_angle_into_the_fixed_psi_wrist_singularity_halts_without_a_spike():
+    """E3d at ψ = 0: near the top of the circle q2 ≈ 6° and q6 ≈ 3° (S1 ∥ S3 and E2 ∥ W2), where
+    holding ψ would need the wrist beyond its acceleration limit; the servo slows and halts first."""
+    s = Servo(model=M)
+    r, om = 0.15, 0.2 * math.pi
+    s.reset(start_pose(0.0, (0.6, r, 0.6)))
+
+    def at(t):
+        v = [0.0, -r * om * math.sin(om * t), r * om * math.cos(om * t), 0.0, 0.0, 0.0]
+        return ServoCommand(kind=CommandKind.TWIST, stamp=t, twist=np.array(v))
+    outs = run(s, at, 3.0)
+    codes = [o.code for o in outs]
+    assert ServoCode.DECELERATE_FOR_SINGULARITY in codes and ServoCode.HALT_FOR_SINGULARITY in codes
+    assert max(float(np.max(np.abs(o.velocity) / M.velocity_limits)) for o in outs) < 0.5
+    assert max(abs(math.remainder(o.arm_angle, 2 * math.pi)) for o in outs) < 0.01  # ψ held, 0.6 deg
+    assert min(o.orientation_error for o in outs) < 1e-3 and max(o.orientation_error for o in outs) < 0.01
