@@ -241,7 +241,7 @@ class ComputedTorqueNode(Node):
 
         self.pub = self.create_publisher(JointState, names.COMMAND_EFFORT, names.COMMAND_PUB_QOS)
         self.pub_status = self.create_publisher(DiagnosticStatus, names.COMPUTED_TORQUE_STATUS, names.STATE_QOS)
-        self.create_subscription(JointState, names.JOINT_STATES, self._on_joint_states, names.STATE_QOS)
+        self.create_subscription(JointState, names.JOINT_STATES, self._on_joint_states, names.FEEDBACK_QOS)
         self.create_subscription(JointTrajectory, names.COMPUTED_TORQUE_REFERENCE, self._on_reference,
                                  names.TRAJECTORY_QOS)
         self.create_service(InverseDynamics, names.INVERSE_DYNAMICS, self._on_inverse_dynamics)
