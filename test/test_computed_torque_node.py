@@ -110,9 +110,18 @@ def test_holds_with_gravity_then_stale_hold_and_invalid_states():
             arm_on.set()
             ros.wait_until(lambda: node.controller.status.name == 'HOLDING', 10.0, 'HOLDING')
             holds = node.controller.counters.fault_holds
-            pub.publish(fill_joint_state(JointState(), [np.nan] * 7, np.zeros(7)))
-            status.wait_for(lambda m: int(status_values(m[-1])['states_rejected']) >= 1, 10.0, 'a rejected state')
+            # the node takes the newest state only (best effort, depth 1): the stream stops and the
+            # invalid message is re-sent until it has been taken
+            arm_on.clear()
+            bad = fill_joint_state(JointState(), [np.nan] * 7, np.zeros(7))
+
+            def rejected() -> bool:
+                pub.publish(bad)
+                return node.controller.counters.states_rejected >= 1
+
+            ros.wait_until(rejected, 10.0, 'a rejected state')
             assert node.controller.counters.fault_holds > holds
+            assert node.controller.status.name == 'INVALID_HOLD'
         finally:
             done.set()
             thread.join(2.0)
