@@ -78,6 +78,10 @@ import dataclasses
 import enum
 import math
 from collections.abc import Sequence
+from operator import add as _add
+from operator import mul as _mul
+from operator import sub as _sub
+from operator import truediv as _truediv
 
 import numpy as np
 from ruckig import ControlInterface, InputParameter, OutputParameter, Ruckig, RuckigError, Synchronization
@@ -122,6 +126,9 @@ HISTORY_LENGTH = 100
 
 #: A commanded joint speed below this counts as standing still [rad/s].
 MOVING_THRESHOLD = 1e-6
+
+#: σ_max of the cycle's warm start takes one power-iteration step every this many cycles.
+POWER_STEP_CYCLES = 2
 
 #: A singularity deceleration scale below this halts [-].
 HALT_SCALE = 0.01
@@ -385,7 +392,7 @@ def _dls(J: np.ndarray, v: np.ndarray | Sequence[float], damping_threshold: floa
 
     ``dirs``, if given, receives ``[u_min, u_max]``: the left singular vectors (6 floats each) of
     the smallest and the largest singular value (the warm start of :meth:`Servo._dls_warm`);
-    ``keep``, if given, receives what :func:`_with_null_space` keeps.
+    ``keep``, if given, receives what :func:`_with_null_space` keeps, and ``vᵀ (J Jᵀ)⁻¹ v``.
     """
     # One eigendecomposition, then few, larger numpy products; the 6- and 7-vectors in floats.
     lam, V = _eigh(J @ J.T)
@@ -404,8 +411,10 @@ def _dls(J: np.ndarray, v: np.ndarray | Sequence[float], damping_threshold: floa
     aL = (vL @ V).tolist()
     vv = sum([x * x for x in vL])
     kappa_v = 1.0
+    vav = 0.0
     if vv > 0.0:
-        t = l_max * sum([x * x / max(y, 1e-300) for x, y in zip(aL, lamL)]) / vv
+        vav = sum([x * x / max(y, 1e-300) for x, y in zip(aL, lamL)])
+        t = l_max * vav / vv
         kappa_v = math.sqrt(t if t > 1.0 else 1.0)
     if J_psi is None:
         qd = ((V @ np.array([x * y for x, y in zip(inv, aL)])) @ J).tolist()
@@ -414,6 +423,8 @@ def _dls(J: np.ndarray, v: np.ndarray | Sequence[float], damping_threshold: floa
     C = np.array(([x * y for x, y in zip(inv, aL)], [x * y for x, y in zip(inv, bL)]))
     qdL, ywL = ((C @ V.T) @ J).tolist()
     qd, null = _with_null_space(qdL, ywL, J_psi, psi_rate, arm_angle_damping, keep)
+    if keep is not None:
+        keep.append(vav)
     return qd, null, s_min, s_max, lam2, kappa_v
 
 
@@ -425,14 +436,14 @@ def _with_null_space(qdL: list[float], ywL: list[float], J_psi: np.ndarray, psi_
     self-motion direction and what a change of the arm-angle rate needs).
     """
     jpL = J_psi.tolist()
-    w = [x - y for x, y in zip(jpL, ywL)]
-    m = sum([x * y for x, y in zip(jpL, w)])
-    jq = sum([x * y for x, y in zip(jpL, qdL)])
+    w = list(map(_sub, jpL, ywL))
+    m = sum(map(_mul, jpL, w))
+    jq = sum(map(_mul, jpL, qdL))
     c = (psi_rate - jq) * m / (m * m + arm_angle_damping)
     cw = [c * x for x in w]
     if keep is not None:
         keep[:] = [w, m, jq]
-    return [x + y for x, y in zip(qdL, cw)], cw
+    return list(map(_add, qdL, cw)), cw
 
 
 def _wrist_condition(J_w: Sequence[Sequence[float]], a: Sequence[float], d_wf: float,
@@ -455,14 +466,14 @@ def _wrist_condition(J_w: Sequence[Sequence[float]], a: Sequence[float], d_wf: f
         ``(κ_w, κ_w,v)``, with ``κ_w,v = σ_max |J_w⁺ v_w| / |v_w|`` (1 for ``v_w = 0``) and
         ``v_w = v + (d_wf a) × ω`` the wrist centre's velocity; ``inf`` where ``J_w`` loses rank.
     """
-    r0, r1, r2 = J_w
+    (x0, x1, x2, x3), (y0, y1, y2, y3), (z0, z1, z2, z3) = J_w
     cx, cy, cz = d_wf * a[0], d_wf * a[1], d_wf * a[2]
-    a00 = sum([x * x for x in r0])
-    a11 = sum([x * x for x in r1])
-    a22 = sum([x * x for x in r2])
-    a01 = sum([x * y for x, y in zip(r0, r1)])
-    a02 = sum([x * y for x, y in zip(r0, r2)])
-    a12 = sum([x * y for x, y in zip(r1, r2)])
+    a00 = x0 * x0 + x1 * x1 + x2 * x2 + x3 * x3
+    a11 = y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3
+    a22 = z0 * z0 + z1 * z1 + z2 * z2 + z3 * z3
+    a01 = x0 * y0 + x1 * y1 + x2 * y2 + x3 * y3
+    a02 = x0 * z0 + x1 * z1 + x2 * z2 + x3 * z3
+    a12 = y0 * z0 + y1 * z1 + y2 * z2 + y3 * z3
     # Eigenvalues of the symmetric 3×3 J_w J_wᵀ in closed form (trigonometric method).
     qm = (a00 + a11 + a22) / 3.0
     p1 = a01 * a01 + a02 * a02 + a12 * a12
@@ -493,11 +504,6 @@ def _wrist_condition(J_w: Sequence[Sequence[float]], a: Sequence[float], d_wf: f
     vav = (v0 * (c00 * v0 + c01 * v1 + c02 * v2) + v1 * (c01 * v0 + c11 * v1 + c12 * v2)
            + v2 * (c02 * v0 + c12 * v1 + c22 * v2)) / det
     return kappa, math.sqrt(max(l_max * vav / vv, 1.0))
-
-
-def _solve_rows(a: list[float], b: list[float]) -> np.ndarray:
-    """``(2, 6)`` array of two 6-lists."""
-    return np.array((a, b))
 
 
 def _condition(J: np.ndarray) -> float:
@@ -597,6 +603,8 @@ class Servo:
         self._sv_dirs: list | None = None
         self._rhs = np.zeros((3, 6))
         self._keep: list = []  # what the null-space term keeps (_with_null_space)
+        self._power_phase = 0
+        self._l_max = 0.0
         self.apply_params()
         self.q: np.ndarray | None = None
         self._history = []
@@ -741,7 +749,7 @@ class Servo:
 
     def _step_thesis(self, command: ServoCommand, kind: CommandKind, code: ServoCode, message: str,
                      h: float) -> ServoOutput:
-        k = servo_kinematics(self.q, self.model)
+        k = servo_kinematics(self.q.tolist(), self.model)
         v = np.zeros(6)
         if kind is CommandKind.TWIST:
             v = self._base_twist(command, k)
@@ -789,7 +797,7 @@ class Servo:
         q = self.q
         assert q is not None
         qL = q.tolist()
-        k = servo_kinematics(q, self.model)
+        k = servo_kinematics(qL, self.model)
         cartesian = kind in (CommandKind.TWIST, CommandKind.ARM_ANGLE_RATE, CommandKind.NONE)
         if kind in (CommandKind.JOINT_JOG, CommandKind.POSE) or self._kind_prev in (CommandKind.JOINT_JOG,
                                                                                      CommandKind.POSE):
@@ -814,7 +822,7 @@ class Servo:
             assert self._p_raw is not None and self._R_raw is not None
             p_ref = self._p_ref
             if self._p_raw is not p_ref:
-                lag = [a - b for a, b in zip(self._p_raw, p_ref)]
+                lag = list(map(_sub, self._p_raw, p_ref))
             else:
                 lag = [0.0] * 3
             if self._R_raw is not self._R_ref:
@@ -824,7 +832,7 @@ class Servo:
             g = p.path_catch_up_gain
             v_target = [a + g * b for a, b in zip(v_cmd, lag)]
             v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or any(lag) else None, h)
-            e_p = [a - b for a, b in zip(p_ref, k.p.tolist())]
+            e_p = list(map(_sub, p_ref, k.p.tolist()))
             e_o = _rotation_error_l(self._R_ref, k.R)
             if e_p[0] * e_p[0] + e_p[1] * e_p[1] + e_p[2] * e_p[2] > p.max_reference_error ** 2:
                 self._p_ref, self._R_ref = k.p.tolist(), k.R.copy()
@@ -884,7 +892,7 @@ class Servo:
             if use_psi:
                 # The arm angle is the lower-priority task: where holding it would need more than a
                 # joint's speed limit, it yields (ψ drifts for a while) before the flange slows down.
-                alpha = self._null_yield_l([a - b for a, b in zip(qd, null)], null)
+                alpha = self._null_yield_l(list(map(_sub, qd, null)), null)
                 if alpha < 1.0:
                     f = 1.0 - alpha
                     qd = [a - f * b for a, b in zip(qd, null)]
@@ -896,24 +904,25 @@ class Servo:
                 kw, kw_v = _wrist_condition(k.J_w, k.R[:, 2].tolist(), self.model.d_wf, task)
                 held = use_psi and bool(self._keep)
                 if held:
-                    kappa_v = self._held_condition(qd, null, s_max, k.J_psi, task)
+                    kappa_v = self._held_condition(s_max, k.J_psi, task)
                 mult = p.held_arm_angle_singularity_multiplier if held else 1.0
                 if kw_v > p.elbow_singularity_lower or kappa_v > p.singularity_lower * mult:
                     s_sing, code, message = self._singularity_scale(q, np.array(qd), task, held, (kappa, kappa_v, mult),
                                                                     (kw, kw_v), code, message)
         # Joint limits and velocity limits (uniform scaling keeps the direction).
         lo, hi, _slow, vmax, amax, jmax = self._lim_lists
-        s_lim = self._limit_scale_l(qL, [x * s_sing for x in qd])
+        s_lim = self._limit_scale_l(qL, qd if s_sing == 1.0 else [x * s_sing for x in qd])
         if s_lim < 1.0 and code is ServoCode.OK:
             code, message = ServoCode.JOINT_LIMIT, 'approaching a joint limit: slowing down'
         f = s_sing * s_lim
-        peak = max([abs(x * f) / y for x, y in zip(qd, vmax)])
+        peak = abs(f) * max(map(_truediv, map(abs, qd), vmax))
         s_vel = 1.0 / peak if peak > 1.0 else 1.0
         scale = s_sing * s_lim * s_vel
-        target = [x * scale for x in qd]
+        target = qd if scale == 1.0 else [x * scale for x in qd]
         # Jerk-limited smoothing: the commanded joint state follows the target velocity.
         qd_cur, qdd_cur = self.qd.tolist(), self.qdd.tolist()
-        a_direct = [(a - b) / h for a, b in zip(target, qd_cur)]
+        rh = 1.0 / h
+        a_direct = [(a - b) * rh for a, b in zip(target, qd_cur)]
         direct = True
         for a, b, am, jm in zip(a_direct, qdd_cur, amax, jmax):
             if not (abs(a) <= am and abs(a - b) <= jm * h):
@@ -940,7 +949,7 @@ class Servo:
                 stopped = True
         if stopped and code is ServoCode.OK:
             code, message = ServoCode.JOINT_LIMIT, 'joint at its stop point'
-        v_mean = [(a - b) / h for a, b in zip(q_next, qL)]
+        v_mean = [(a - b) * rh for a, b in zip(q_next, qL)]
         q_arr = np.array(q_next)
         self.q, self.qd, self.qdd = q_arr, np.array(qd_next), np.array(qdd_next)
         self._history.append((now + h, q_arr))
@@ -974,7 +983,7 @@ class Servo:
                     self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
         if use_psi and self._psi_ref is not None and psi_rate != 0.0:
             self._psi_ref = _wrap(self._psi_ref + scale * h * psi_rate)
-        moving = max(max([abs(x) for x in qd_next]), max([abs(x) for x in target])) > MOVING_THRESHOLD
+        moving = max(max(map(abs, qd_next)), max(map(abs, target))) > MOVING_THRESHOLD
         if code is ServoCode.OK and not message:
             message = 'ok' if kind is not CommandKind.NONE else 'holding'
         out_s = ServoOutput(np.array(q_next), v_out, np.array(qdd_next), code, message, kind.value, kappa, k.psi,
@@ -1000,40 +1009,45 @@ class Servo:
         p = self.params
         dirs = self._sv_dirs
         if dirs is None:
-            dirs = self._sv_dirs = []
-            return _dls(J, v, p.damping_threshold, p.max_damping, J_psi, psi_rate, p.arm_angle_damping, dirs,
-                        self._keep)
+            return self._dls_exact(J, v, J_psi, psi_rate)
         A = J @ J.T
         B = self._rhs
         B[0] = v
         if J_psi is not None:
             B[1] = J @ J_psi
         B[2] = dirs[0]
-        xv, xb, y = _solve(A, B.T).T.tolist()
+        Xt = _solve(A, B.T).T
+        xv, xb, y = Xt.tolist()
         u_min, u_max = dirs
-        xy = sum([a * b for a, b in zip(u_min, y)])
-        yy = sum([b * b for b in y])
-        z = (A @ np.array(u_max)).tolist()
-        l_max = sum([a * b for a, b in zip(u_max, z)])
-        vv = sum([a * a for a in v])
-        vx = sum([a * b for a, b in zip(v, xv)])
+        xy = sum(map(_mul, u_min, y))
+        yy = sum(map(_mul, y, y))
+        # σ_max moves slowly: one power step every POWER_STEP_CYCLES cycles.
+        self._power_phase = phase = (self._power_phase + 1) % POWER_STEP_CYCLES
+        z = None
+        if phase == 0 or self._l_max <= 0.0:
+            z = (A @ np.array(u_max)).tolist()
+            self._l_max = sum(map(_mul, u_max, z))
+        l_max = self._l_max
+        vv = sum(map(_mul, v, v))
+        vx = sum(map(_mul, v, xv))
         if not (xy > 0.0 and yy > 0.0 and l_max > 0.0):  # degenerate: the exact decomposition
-            return _dls(J, v, p.damping_threshold, p.max_damping, J_psi, psi_rate, p.arm_angle_damping, dirs,
-                        self._keep)
+            return self._dls_exact(J, v, J_psi, psi_rate)
         l_min = xy / yy
         kappa_v = math.sqrt(max(l_max * vx / vv, 1.0)) if vv > 0.0 else 1.0
         eps = p.damping_threshold
         if l_min < 4.0 * eps * eps or kappa_v > 0.8 * p.singularity_lower:
-            return _dls(J, v, eps, p.max_damping, J_psi, psi_rate, p.arm_angle_damping, dirs, self._keep)
+            return self._dls_exact(J, v, J_psi, psi_rate)
         fy = 1.0 / math.sqrt(yy)
-        fz = 1.0 / math.sqrt(sum([b * b for b in z]))
         dirs[0] = [b * fy for b in y]
-        dirs[1] = [b * fz for b in z]
-        qdL, ywL = (_solve_rows(xv, xb) @ J).tolist()
+        if z is not None:
+            fz = 1.0 / math.sqrt(sum(map(_mul, z, z)))
+            dirs[1] = [b * fz for b in z]
+        qdL, ywL = (Xt[:2] @ J).tolist()
         s_min, s_max = math.sqrt(l_min), math.sqrt(l_max)
         if J_psi is None:
             return qdL, [0.0] * N_JOINTS, s_min, s_max, 0.0, kappa_v
         qd, null = _with_null_space(qdL, ywL, J_psi, psi_rate, p.arm_angle_damping, self._keep)
+        self._keep.append(vx)
         return qd, null, s_min, s_max, 0.0, kappa_v
 
     def _ruckig_step(self, q: np.ndarray, target: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1114,25 +1128,37 @@ class Servo:
             self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
         return [x / h for x in out.new_position]
 
-    def _held_condition(self, qd: list[float], null: list[float], s_max: float, J_psi: np.ndarray,
-                        v: list[float]) -> float:
+    def _dls_exact(self, J: np.ndarray, v: list[float], J_psi: np.ndarray | None,
+                   psi_rate: float) -> tuple[list[float], list[float], float, float, float, float]:
+        """:func:`_dls` through the eigendecomposition; restarts the warm start of :meth:`_dls_warm`."""
+        p = self.params
+        if self._sv_dirs is None:
+            self._sv_dirs = []
+        out = _dls(J, v, p.damping_threshold, p.max_damping, J_psi, psi_rate, p.arm_angle_damping, self._sv_dirs,
+                   self._keep)
+        self._l_max = out[3] * out[3]
+        return out
+
+    def _held_condition(self, s_max: float, J_psi: np.ndarray, v: list[float]) -> float:
         """Condition number along the motion of the task the servo executes with the arm angle held.
 
         That task is ``J_a q̇ = (v, ψ̇)`` with ``J_a = [J; J_ψ]`` (7×7); its condition along the
         twist, ``σ_max(J_a) |J_a⁻¹ (v, 0)| / |v|``, counts the singularities of J and also those
         the held arm angle adds (the wrist alignment of a fixed-ψ arm, where the self-motion is all
-        wrist spin). ``J_a⁻¹ (v, 0) = q̇₁ − (J_ψ q̇₁ / J_ψ w) w`` from the parts the null-space term
-        kept; ``σ_max(J_a)`` is bounded by ``√(σ_max² + |J_ψ|²)``.
+        wrist spin). ``J_a⁻¹ (v, 0) = J⁺ v + c w`` with ``c = −J_ψ J⁺v / J_ψ w`` (regularised as in
+        the null-space term), and ``J⁺ v ⊥ w``, ``|w|² = J_ψ w``: so
+        ``|J_a⁻¹ (v, 0)|² = vᵀ (J Jᵀ)⁻¹ v + c² J_ψ w`` from what the null-space term kept;
+        ``σ_max(J_a)`` is bounded by ``√(σ_max² + |J_ψ|²)``.
         """
-        w, m, jq = self._keep
-        vv = sum([x * x for x in v])
+        _w, m, jq, vav = self._keep
+        vv = v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3] + v[4] * v[4] + v[5] * v[5]
         if vv <= 0.0:
             return 1.0
-        c = -jq * m / (m * m + self.params.arm_angle_damping)
-        x = [a - b + c * e for a, b, e in zip(qd, null, w)]
-        jp = J_psi.tolist()
-        sa2 = s_max * s_max + sum([y * y for y in jp])
-        return max(math.sqrt(sa2 * sum([y * y for y in x]) / vv), 1.0)
+        c = jq * m / (m * m + self.params.arm_angle_damping)
+        j0, j1, j2, j3 = J_psi.tolist()[:4]  # ψ does not depend on q5..q7
+        sa2 = s_max * s_max + j0 * j0 + j1 * j1 + j2 * j2 + j3 * j3
+        t = sa2 * (vav + c * c * m) / vv
+        return math.sqrt(t) if t > 1.0 else 1.0
 
     def _singularity_scale(self, q: np.ndarray, qd: np.ndarray, v: list[float], held: bool,
                            whole: tuple[float, float, float], wrist: tuple[float, float],
@@ -1190,9 +1216,9 @@ class Servo:
     def _null_yield_l(self, task: list[float], null: list[float]) -> float:
         """:meth:`_null_yield` over lists of floats."""
         vmax = self._lim_lists[3]
-        over = [i for i in range(N_JOINTS) if abs(task[i] + null[i]) > vmax[i]]
-        if not over:
+        if max(map(_truediv, map(abs, map(_add, task, null)), vmax)) <= 1.0:
             return 1.0
+        over = [i for i in range(N_JOINTS) if abs(task[i] + null[i]) > vmax[i]]
         alpha = 1.0
         for i in over:
             b = null[i]

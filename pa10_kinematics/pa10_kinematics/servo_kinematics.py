@@ -127,15 +127,15 @@ def _finish(q, model: Pa10Model, d_se: float, d_ew: float, d_wf: float) -> Servo
     sx, sy, sz = px - ex, py - ey, pz - ez
     tx, ty, tz = px - wx, py - wy, pz - wz
     J = np.array((
-        (ay * pz - az * py, by * pz - bz * py, cy * pz - cz * py, dy * sz - dz * sy, fy * sz - fz * sy,
-         gy * tz - gz * ty, hy * tz - hz * ty),
-        (az * px - ax * pz, bz * px - bx * pz, cz * px - cx * pz, dz * sx - dx * sz, fz * sx - fx * sz,
-         gz * tx - gx * tz, hz * tx - hx * tz),
-        (ax * py - ay * px, bx * py - by * px, cx * py - cy * px, dx * sy - dy * sx, fx * sy - fy * sx,
-         gx * ty - gy * tx, hx * ty - hy * tx),
-        (ax, bx, cx, dx, fx, gx, hx),
-        (ay, by, cy, dy, fy, gy, hy),
-        (az, bz, cz, dz, fz, gz, hz)))
+        ay * pz - az * py, by * pz - bz * py, cy * pz - cz * py, dy * sz - dz * sy, fy * sz - fz * sy,
+        gy * tz - gz * ty, hy * tz - hz * ty,
+        az * px - ax * pz, bz * px - bx * pz, cz * px - cx * pz, dz * sx - dx * sz, fz * sx - fx * sz,
+        gz * tx - gx * tz, hz * tx - hx * tz,
+        ax * py - ay * px, bx * py - by * px, cx * py - cy * px, dx * sy - dy * sx, fx * sy - fy * sx,
+        gx * ty - gy * tx, hx * ty - hy * tx,
+        ax, bx, cx, dx, fx, gx, hx,
+        ay, by, cy, dy, fy, gy, hy,
+        az, bz, cz, dz, fz, gz, hz)).reshape(6, 7)
     p = np.array((px, py, pz + model.d_bs))
     R = np.array(((xy7[0], xy7[3], z7[0]), (xy7[1], xy7[4], z7[1]), (xy7[2], xy7[5], z7[2])))
     sin_q4 = math.sin(q[3])
@@ -171,16 +171,17 @@ def _arm_angle(zs, ex, ey, ez, wx, wy, wz, d_ew, reach, sin_q4):
     fX, fY = f * X, f * Y
     ge = (fX * dYe[0] - fY * dXe[0], fX * dYe[1] - fY * dXe[1], fX * dYe[2] - fY * dXe[2])
     gw = (fX * dYw[0] - fY * dXw[0], fX * dYw[1] - fY * dXw[1], fX * dYw[2] - fY * dXw[2])
-    # Columns of J_e (joints 1, 2: z_{j-1} × e) and J_w (joints 1-3: z_{j-1} × w; joint 4: z_3 × (w − e)).
-    Jpsi = [0.0] * 7
-    for j in range(4):
-        ax, ay, az = zs[j]
-        if j < 3:
-            rx, ry, rz = wx, wy, wz
-        else:
-            rx, ry, rz = wx - ex, wy - ey, wz - ez
-        val = gw[0] * (ay * rz - az * ry) + gw[1] * (az * rx - ax * rz) + gw[2] * (ax * ry - ay * rx)
-        if j < 2:
-            val += ge[0] * (ay * ez - az * ey) + ge[1] * (az * ex - ax * ez) + ge[2] * (ax * ey - ay * ex)
-        Jpsi[j] = val
+    # Columns of J_e (joints 1, 2: z_{j-1} × e) and J_w (joints 1-3: z_{j-1} × w; joint 4: z_3 × (w − e)):
+    # ∂ψ/∂q_j = g_w · (z_{j-1} × r) + g_e · (z_{j-1} × e) = z_{j-1} · (r × g_w + e × g_e).
+    g0, g1, g2 = gw
+    h0, h1, h2 = ge
+    # r × g_w with r = w (joints 1-3) and r = w − e (joint 4); e × g_e (joints 1, 2).
+    m0, m1, m2 = wy * g2 - wz * g1, wz * g0 - wx * g2, wx * g1 - wy * g0
+    n0, n1, n2 = ey * h2 - ez * h1, ez * h0 - ex * h2, ex * h1 - ey * h0
+    ux, uy, uz = wx - ex, wy - ey, wz - ez
+    k0, k1, k2 = uy * g2 - uz * g1, uz * g0 - ux * g2, ux * g1 - uy * g0
+    (a0, a1, a2), (b0, b1, b2), (c0, c1, c2), (d0, d1, d2) = zs[0], zs[1], zs[2], zs[3]
+    s0, s1, s2 = m0 + n0, m1 + n1, m2 + n2
+    Jpsi = (a0 * s0 + a1 * s1 + a2 * s2, b0 * s0 + b1 * s1 + b2 * s2, c0 * m0 + c1 * m1 + c2 * m2,
+            d0 * k0 + d1 * k1 + d2 * k2, 0.0, 0.0, 0.0)
     return psi, np.array(Jpsi), True

@@ -431,7 +431,7 @@ def test_warm_started_singular_values_track_the_eigendecomposition():
         q = s.q.copy()
         out = s.step(cmd(i * DT), i * DT)
         worst = max(worst, abs(out.condition_number / _condition(jacobian(q, M)) - 1.0))
-    assert worst < 1e-2  # relative (σ_max by one power step a cycle); damping and deceleration use the exact
+    assert worst < 2e-2  # relative (σ_max by a power step every other cycle); damping and deceleration use the exact
     # decomposition wherever they act
 
 
