@@ -2,7 +2,7 @@
 """Benchmark of the servo: compute time per cycle, loop period, and twist → driver-command latency.
 
 1. Compute per cycle (ROS-free, in this process), median and p99 over ``--cycles`` cycles of a
-   twist command from a bent pose, side by side:
+   twist command from a bent pose, side by side (the two servo modes in turns of 100 cycles):
    * the servo core, ``normal`` mode (``Servo.step``: kinematics, DLS with the arm-angle null space,
      condition number, limits, smoothing, anti-drift);
    * the servo core, ``thesis`` mode;
@@ -42,16 +42,22 @@ def compute_bench(cycles: int) -> list[tuple[str, float, float]]:
     q0 = np.radians([10.0, 40.0, 20.0, 70.0, -30.0, 60.0, 15.0])
     v = np.array([0.0, 0.02, 0.01, 0.0, 0.0, 0.0])
     rows = []
-    for mode in ('normal', 'thesis'):
-        s = Servo(ServoParams(mode=mode), m)
+    # Both modes in turns of 100 cycles, so that the load of a shared machine falls on both alike.
+    modes = ('normal', 'thesis')
+    servos = {mode: Servo(ServoParams(mode=mode), m) for mode in modes}
+    times: dict[str, list[float]] = {mode: [] for mode in modes}
+    for s in servos.values():
         s.reset(q0)
-        ts = []
-        for i in range(cycles):
-            cmd = ServoCommand(kind=CommandKind.TWIST, stamp=i * 0.002, twist=v)
-            t0 = time.perf_counter()
-            s.step(cmd, i * 0.002)
-            ts.append(time.perf_counter() - t0)
-        rows.append((f'servo core, {mode} mode (Servo.step)', *stats(ts)))
+    for start in range(0, cycles, 100):
+        for mode, s in servos.items():
+            ts = times[mode]
+            for i in range(start, min(start + 100, cycles)):
+                cmd = ServoCommand(kind=CommandKind.TWIST, stamp=i * 0.002, twist=v)
+                t0 = time.perf_counter()
+                s.step(cmd, i * 0.002)
+                ts.append(time.perf_counter() - t0)
+    for mode in modes:
+        rows.append((f'servo core, {mode} mode (Servo.step)', *stats(times[mode])))
     for name, inv in (('thesis cycle: jacobian + J^T solve(J J^T, v) + Euler', 'solve'),
                       ('thesis cycle: jacobian + pinv(J) v + Euler', 'pinv')):
         q = q0.copy()

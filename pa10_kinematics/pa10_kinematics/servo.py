@@ -79,6 +79,8 @@ import enum
 import math
 from collections.abc import Sequence
 from operator import add as _add
+from operator import ge as _ge
+from operator import le as _le
 from operator import mul as _mul
 from operator import sub as _sub
 from operator import truediv as _truediv
@@ -644,6 +646,13 @@ class Servo:
         # Per joint: stop points, slow-down zone, limits and half the acceleration limit (_limit_scale_l).
         self._lim_joints = tuple(zip(*(self._lim_lists[:4] + ([0.5 * x for x in self._lim_lists[4]],)
                                        + self._lim_lists[4:])))
+        # Beyond this distance from a stop point no bound of _limit_scale_l is below the velocity
+        # limit (with |acceleration| <= its limit): the slow-down zone, the braking distance
+        # v²/(2a) plus the jerk build-up amax·a/jmax, and the exponential tail 2 v amax/jmax.
+        free = [max(sl, vm * vm / (2.0 * a) + am * a / jm, 2.0 * vm * am / jm)
+                for (_lo, _hi, sl, vm, a, am, jm) in self._lim_joints]
+        self._free_zone = ([x + d for x, d in zip(self._lim_lists[0], free)],
+                           [x - d for x, d in zip(self._lim_lists[1], free)], self._lim_lists[4])
 
     def _reset_reference(self) -> None:
         self._p_ref: list[float] | None = None  # (3,) as floats, like _p_raw
@@ -940,7 +949,8 @@ class Servo:
             q_next, qd_next, qdd_next = qn.tolist(), qdn.tolist(), qddn.tolist()
         # Last resort: never command past the stop points.
         stopped = False
-        for i in range(N_JOINTS):
+        inside = all(map(_le, q_next, hi)) and all(map(_ge, q_next, lo))
+        for i in () if inside else range(N_JOINTS):
             x = q_next[i]
             if (x > hi[i] and qd_next[i] > 0) or (x < lo[i] and qd_next[i] < 0):
                 q_next[i] = min(max(x, lo[i]), hi[i])
@@ -986,7 +996,7 @@ class Servo:
         moving = max(max(map(abs, qd_next)), max(map(abs, target))) > MOVING_THRESHOLD
         if code is ServoCode.OK and not message:
             message = 'ok' if kind is not CommandKind.NONE else 'holding'
-        out_s = ServoOutput(np.array(q_next), v_out, np.array(qdd_next), code, message, kind.value, kappa, k.psi,
+        out_s = ServoOutput(q_arr.copy(), v_out, self.qdd.copy(), code, message, kind.value, kappa, k.psi,
                             psi_target, scale, math.sqrt(e_p[0] * e_p[0] + e_p[1] * e_p[1] + e_p[2] * e_p[2]),
                             math.sqrt(e_o[0] * e_o[0] + e_o[1] * e_o[1] + e_o[2] * e_o[2]), moving)
         self.last = out_s
@@ -1241,7 +1251,17 @@ class Servo:
         return self._limit_scale_l(np.asarray(q, dtype=float).tolist(), np.asarray(qd, dtype=float).tolist())
 
     def _limit_scale_l(self, q: list[float], qd: list[float]) -> float:
-        """:meth:`_limit_scale` over lists of floats."""
+        """:meth:`_limit_scale` over lists of floats.
+
+        Where every joint is farther from both stop points than the distance over which any of the
+        three bounds can fall below its velocity limit, and no acceleration exceeds its limit, the
+        scale is that of the velocity limits alone (the same value, without the per-joint bounds).
+        """
+        free_lo, free_hi, amax = self._free_zone
+        if (all(map(_le, q, free_hi)) and all(map(_ge, q, free_lo))
+                and max(map(_truediv, map(abs, self.qdd.tolist()), amax)) <= 1.0):
+            peak = max(map(_truediv, map(abs, qd), self._lim_lists[3]))
+            return 1.0 / peak if peak > 1.0 else 1.0
         scale = 1.0
         for v, x, c, (lo, hi, slow, vmax, a, amax, jmax) in zip(qd, q, self.qd.tolist(), self._lim_joints):
             if v == 0.0:
