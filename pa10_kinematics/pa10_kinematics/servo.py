@@ -910,7 +910,7 @@ class Servo:
             kappa = s_max / max(s_min, 1e-300)
             s_sing = 1.0
             if any(qd):
-                kw, kw_v = _wrist_condition(k.J_w, k.R[:, 2].tolist(), self.model.d_wf, task)
+                kw, kw_v = _wrist_condition(k.J_w, k.approach, self.model.d_wf, task)
                 held = use_psi and bool(self._keep)
                 if held:
                     kappa_v = self._held_condition(s_max, k.J_psi, task)
@@ -1110,12 +1110,11 @@ class Servo:
         if target == self._twist and not any(self._twist_acc):  # steady: the ramp is at its target
             return target
         cur, acc = self._twist, self._twist_acc
-        a_direct = [(a - b) / h for a, b in zip(target, cur)]
+        rh = 1.0 / h
+        a_direct = [(a - b) * rh for a, b in zip(target, cur)]
         amax, jmax = self._twist_limits
-        for a, b, am, jm in zip(a_direct, acc, amax, jmax):
-            if not (abs(a) <= am and abs(a - b) <= jm * h):
-                break
-        else:
+        if (all(map(_le, map(abs, a_direct), amax))
+                and all(map(_le, map(abs, map(_sub, a_direct, acc)), [x * h for x in jmax]))):
             # Reachable within the acceleration and jerk limits in this cycle (the slow catch-up
             # onto the path while the command is steady): take it, as the joint smoothing does.
             self._twist, self._twist_acc = target, a_direct
@@ -1194,7 +1193,7 @@ class Servo:
             if kap_v <= lo:
                 continue
             if i == 1:
-                ahead = _wrist_condition(kp.J_w, kp.R[:, 2].tolist(), self.model.d_wf, v)[0]
+                ahead = _wrist_condition(kp.J_w, kp.approach, self.model.d_wf, v)[0]
             elif held:
                 kn = servo_kinematics(q.tolist(), self.model)
                 kap = _condition(np.vstack((kn.J, kn.J_psi)))

@@ -58,6 +58,7 @@ class ServoKinematics:
         sin_q4: sin of the elbow angle (0 at the stretched/folded singularity) [-].
         J_w: The wrist centre's position Jacobian (joints 1-4; joints 5-7 do not move it) as three
             rows of 4 floats [m/rad], base frame.
+        approach: The flange z axis (``R[:, 2]``) as 3 floats.
     """
 
     p: np.ndarray
@@ -68,6 +69,7 @@ class ServoKinematics:
     psi_valid: bool
     sin_q4: float
     J_w: tuple[tuple[float, ...], ...] = ()
+    approach: tuple[float, ...] = ()
 
 
 def servo_kinematics(q: np.ndarray | list[float], model: Pa10Model) -> ServoKinematics:
@@ -145,7 +147,8 @@ def _finish(q, model: Pa10Model, d_se: float, d_ew: float, d_wf: float) -> Servo
     J_w = ((ay * wz - az * wy, by * wz - bz * wy, cy * wz - cz * wy, dy * uz - dz * uy),
            (az * wx - ax * wz, bz * wx - bx * wz, cz * wx - cx * wz, dz * ux - dx * uz),
            (ax * wy - ay * wx, bx * wy - by * wx, cx * wy - cy * wx, dx * uy - dy * ux))
-    return ServoKinematics(p=p, R=R, J=J, psi=psi, J_psi=J_psi, psi_valid=valid, sin_q4=sin_q4, J_w=J_w)
+    return ServoKinematics(p=p, R=R, J=J, psi=psi, J_psi=J_psi, psi_valid=valid, sin_q4=sin_q4, J_w=J_w,
+                           approach=z7)
 
 
 def _arm_angle(zs, ex, ey, ez, wx, wy, wz, d_ew, reach, sin_q4):
