@@ -26,6 +26,12 @@ Writes ``out/experiments/e3/e3_servo_<transport>.json`` and ``.csv``,
 ``docs/figures/e3_path_error_<transport>.png`` and ``docs/figures/e3_arm_angle_<transport>.png``;
 prints a summary table.
 
+``--ik-check`` prints instead, per path and ψ, what following the path with the arm angle held
+exactly needs (analytic IK along the path: condition numbers of J and of ``[J; J_ψ]``, smallest
+|sin q6|, peak joint speed, acceleration and jerk against the limits): at ψ = 0 the circle E3d
+passes the top with q2 ≈ 6° and q6 ≈ 3° (S1 nearly along S3 and E2 along W2), where the held arm
+angle needs the wrist beyond its acceleration and jerk limits.
+
 Usage: ``scripts/with_env.sh python scripts/experiments/e3_servo.py [--transport ros|physics]``.
 """
 
@@ -206,6 +212,68 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
     return np.array(t), np.array(q), np.array(qd)
 
 
+# --- feasibility of the held arm angle ------------------------------------------------------------
+
+def path_point(traj: str, t: float) -> np.ndarray:
+    """Point of a path at time ``t`` [s] (0 <= t <= DURATION) [m]."""
+    if traj == 'E3d':
+        th = OMEGA * t
+        return C + np.array([0.0, CIRCLE_R * math.cos(th), CIRCLE_R * math.sin(th)])
+    return path_start(traj) + 2.0 * LINES[traj] * t / DURATION
+
+
+def ik_feasibility(traj: str, psi: float, model, dt: float = 0.002) -> dict:
+    """What following a path with the arm angle held exactly at ``psi`` needs (analytic IK).
+
+    The IK solution (GC = +1, +1, +1, each seed the previous solution) at every ``dt`` along the
+    path: the largest condition number of the flange Jacobian J and of ``[J; J_ψ]`` (the task with
+    the arm angle held), the smallest |sin q6|, and the peak joint speed, acceleration and jerk as
+    fractions of the model's limits (finite differences of the IK path).
+    """
+    from pa10_kinematics.servo_kinematics import servo_kinematics
+
+    ts = np.arange(0.0, DURATION + 1e-9, dt)
+    qs, seed = [], None
+    for t in ts:
+        T = np.eye(4)
+        T[:3, :3] = FORWARD_ROTATION
+        T[:3, 3] = path_point(traj, float(t))
+        seed = ik(T, psi, seed=seed, model=model)
+        qs.append(seed)
+    q = np.array(qs)
+    kap, kap_held = [], []
+    for x in q[::10]:
+        k = servo_kinematics(x.tolist(), model)
+        sv = np.linalg.svd(k.J, compute_uv=False)
+        sa = np.linalg.svd(np.vstack((k.J, k.J_psi)), compute_uv=False)
+        kap.append(sv[0] / sv[-1])
+        kap_held.append(sa[0] / sa[-1])
+    qd = np.gradient(q, dt, axis=0)
+    qdd = np.gradient(qd, dt, axis=0)
+    qddd = np.gradient(qdd, dt, axis=0)
+    i = int(np.argmax(kap))
+    return {
+        'kappa_J_max': float(max(kap)), 'kappa_J_max_t': float(ts[::10][i]),
+        'q_at_kappa_J_max_deg': np.degrees(q[::10][i]).round(1).tolist(),
+        'kappa_held_max': float(max(kap_held)), 'min_abs_sin_q6': float(np.min(np.abs(np.sin(q[:, 5])))),
+        'speed_fraction': float(np.max(np.abs(qd) / model.velocity_limits)),
+        'acceleration_fraction': float(np.max(np.abs(qdd) / model.acceleration_limits)),
+        'jerk_fraction': float(np.max(np.abs(qddd) / model.jerk_limits)),
+    }
+
+
+def print_ik_feasibility(trajs: tuple[str, ...], model) -> None:
+    print('| path | ψ [deg] | max κ(J) | at t [s] | max κ([J; J_ψ]) | min |sin q6| | peak speed / acc. / jerk '
+          '/ limit |')
+    print('|---|---|---|---|---|---|---|')
+    for traj in trajs:
+        for psi in EXPERIMENT_ARM_ANGLES:
+            r = ik_feasibility(traj, psi, model)
+            print(f'| {traj} | {math.degrees(psi):.0f} | {r["kappa_J_max"]:.1f} | {r["kappa_J_max_t"]:.2f} | '
+                  f'{r["kappa_held_max"]:.1f} | {r["min_abs_sin_q6"]:.3f} | {r["speed_fraction"]:.2f} / '
+                  f'{r["acceleration_fraction"]:.2f} / {r["jerk_fraction"]:.2f} |', flush=True)
+
+
 # --- figures -----------------------------------------------------------------------------------------
 
 def figures(traj: str, psi: float, t: np.ndarray, q: np.ndarray, qd: np.ndarray, model) -> dict:
@@ -269,8 +337,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--transport', choices=('ros', 'physics'), default='ros')
     ap.add_argument('--settle', type=float, default=2.0, help='zero-twist time after the path [s]')
     ap.add_argument('--only', default='', help='comma-separated trajectories (E3a,...) for a quick run')
+    ap.add_argument('--ik-check', action='store_true',
+                    help='only print what each path needs with the arm angle held exactly (analytic IK)')
     args = ap.parse_args(argv)
     model = load_model()
+    if args.ik_check:
+        print_ik_feasibility(tuple(x for x in args.only.split(',') if x) or TRAJECTORIES, model)
+        return 0
     run = run_ros if args.transport == 'ros' else run_physics
     trajs = tuple(x for x in args.only.split(',') if x) or TRAJECTORIES
     results = []
