@@ -5,8 +5,9 @@ Measures, in one run:
 
 * **servo-loop period jitter of the driver**: the ``driver`` executable (sim backend, joint_states
   at 500 Hz) started as ``ros2 run`` would, moving in VELOCITY mode on a 100 Hz command stream from
-  this process, twice: with the loop in its own process (``loop_process`` true, the default) and,
-  as the peer, on a thread of the driver process (``loop_process`` false); the figures are the
+  this process, three times: the loop in its own process (``loop_process`` true) under SCHED_FIFO
+  (``--realtime-priority``, the driver's default 50) and at normal priority, and, as the peer, the
+  loop on a thread of the driver process (``loop_process`` false) under SCHED_FIFO; the figures are the
   loop's own statistics from ``driver_state`` at the end (median is not in the message: mean, p99,
   max, missed cycles, longest run of consecutive misses, compute time);
 * **joint_states latency** to a subscriber in this (another) process: receive time − header stamp
@@ -19,7 +20,7 @@ asserted; issue 4: no missed cycle over 60 s on an idle machine, p99 period erro
 missed in a row).
 
 Usage: ``scripts/with_env.sh python -P bench/bench_driver.py [--seconds 60] [--bare-seconds 20]
-[--realtime-priority 50]``
+[--realtime-priority 50]`` (needs CAP_SYS_NICE; refused, the loop runs at normal priority)
 """
 
 from __future__ import annotations
@@ -115,26 +116,28 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     ap.add_argument('--seconds', type=float, default=60.0, help='duration of the driver-process run [s]')
     ap.add_argument('--bare-seconds', type=float, default=20.0, help='duration of each bare-loop run [s]')
-    ap.add_argument('--realtime-priority', type=int, default=0,
-                    help='SCHED_FIFO priority of the loop thread (0: normal; needs CAP_SYS_NICE)')
+    ap.add_argument('--realtime-priority', type=int, default=50,
+                    help='SCHED_FIFO priority of the loop (the driver default; 0: normal; needs CAP_SYS_NICE)')
     args = ap.parse_args(argv)
     load = os.getloadavg()
     print(f'load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores')
-    runs = {where: driver_process(args.seconds, args.realtime_priority, where == 'loop process')
-            for where in ('loop process', 'driver thread')}
+    prio = args.realtime_priority
+    variants = {f'loop process, SCHED_FIFO {prio}': (prio, True), 'loop process, normal': (0, True),
+                f'driver thread, SCHED_FIFO {prio}': (prio, False)}
+    runs = {where: driver_process(args.seconds, p, in_process) for where, (p, in_process) in variants.items()}
     bare = {f'gc_freeze={fz}': bare_loop(args.bare_seconds, fz, args.realtime_priority) for fz in (True, False)}
-    print(f'\nservo loop, 2 ms, sim backend, driver executable ({args.seconds:.0f} s each, VELOCITY stream, '
-          f'realtime_priority {args.realtime_priority}):')
-    print('  loop in          cycles/s  mean ms  p99 ms   max ms  missed  longest run  compute ms')
+    print(f'\nservo loop, 2 ms, sim backend, driver executable ({args.seconds:.0f} s each, VELOCITY stream):')
+    print('  loop in                        cycles/s  mean ms  p99 ms   max ms  missed  longest run  compute ms')
     for where, (loop, _) in runs.items():
-        print(f'  {where:<15} {loop["cycles_per_s"]:8.1f} {loop["period_mean_ms"]:8.3f} {loop["period_p99_ms"]:7.3f} '
+        print(f'  {where:<29} {loop["cycles_per_s"]:8.1f} {loop["period_mean_ms"]:8.3f} {loop["period_p99_ms"]:7.3f} '
               f'{loop["period_max_ms"]:8.2f} {loop["missed_cycles"]:7d} {loop["max_consecutive_missed"]:12d} '
               f'{loop["compute_mean_ms"]:11.3f}')
     print('joint_states to another process:')
     for where, (_, lat) in runs.items():
-        print(f'  loop in {where:<15} {lat["messages"]} messages, {lat["rate_hz"]:.1f} Hz, latency '
+        print(f'  loop in {where:<29} {lat["messages"]} messages, {lat["rate_hz"]:.1f} Hz, latency '
               f'median {lat["median_ms"]:.3f} ms  p99 {lat["p99_ms"]:.3f} ms  max {lat["max_ms"]:.2f} ms')
-    print(f'\npeer: the bare loop without ROS ({args.bare_seconds:.0f} s each, HOLD, brakes released):')
+    print(f'\npeer: the bare loop without ROS ({args.bare_seconds:.0f} s each, HOLD, brakes released, '
+          f'SCHED_FIFO {prio}):')
     print('  variant            median ms  p99 ms   max ms   missed  longest run  compute ms')
     for k, b in bare.items():
         print(f'  {k:<18} {b["period_median_ms"]:9.3f} {b["period_p99_ms"]:7.3f} {b["period_max_ms"]:8.2f} '

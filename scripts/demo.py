@@ -59,6 +59,12 @@ def circle_pose(angle: float) -> np.ndarray:
     return T
 
 
+def circle_path_error(q: np.ndarray, model) -> float:
+    """Distance of the flange point FK(q) from the E1 circle [m] (in-plane radial and out-of-plane)."""
+    d = fk(q, model)[:3, 3] - CENTRE
+    return float(math.hypot(math.hypot(d[1], d[2]) - RADIUS, d[0]))
+
+
 def flange_error(q: np.ndarray, T: np.ndarray, model) -> float:
     """Position error of FK(q) against T [m]."""
     return float(np.linalg.norm(fk(q, model)[:3, 3] - T[:3, 3]))
@@ -127,7 +133,7 @@ def main() -> int:
         pos_pub = ros.publisher(names.COMMAND_POSITION, JointState, names.COMMAND_PUB_QOS)
         ros.wait_for_subscribers(pos_pub, 1)
         seed = q_goal
-        errors = []
+        errors, path_errors = [], []
         period = 0.010  # [s] the thesis's sample time
         n = 250  # 2.5 s: a quarter turn of the 10 s circle
         next_t = time.monotonic()
@@ -141,15 +147,19 @@ def main() -> int:
             time.sleep(max(0.0, next_t - time.monotonic()))  # paces a command stream, not a wait
             last = states.last
             if last is not None:
-                errors.append(flange_error(joint_state_arrays(last)[0], T, model))
+                q_last = joint_state_arrays(last)[0]
+                errors.append(flange_error(q_last, T, model))
+                path_errors.append(circle_path_error(q_last, model))
         T_end = circle_pose(2 * math.pi * n / 1000)
         msg = states.wait_for_message(lambda m: flange_error(joint_state_arrays(m)[0], T_end, model) < 1e-4
                                       and max(abs(v) for v in m.velocity) < 1e-3,
                                       timeout=10.0, what='the arm to come to rest at the quarter-circle end')
         lag = max(errors) if errors else float('nan')
+        path = max(path_errors) if path_errors else float('nan')
         final = flange_error(joint_state_arrays(msg)[0], T_end, model)
         stage(results, 'command/position circle', final < 1e-4,
-              f'{n} samples at 100 Hz, largest tracking error {lag * 1e3:.2f} mm, at rest {final * 1e3:.4f} mm, '
+              f'{n} samples at 100 Hz, path error max {path * 1e3:.2f} mm (behind the newest sample by at most '
+              f'{lag * 1e3:.1f} mm: the start from rest), at rest {final * 1e3:.4f} mm, '
               f'arm angle {math.degrees(arm_angle(joint_state_arrays(msg)[0], model)):.2f} deg')
 
         # --- 4. servo: 5 cm up along +z ------------------------------------------------------

@@ -191,6 +191,7 @@ class ServoLoop:
         self._period_ns = int(round(self.period * 1e9))
         self._lock = threading.Lock()
         self._stop = threading.Event()
+        self._scheduled = threading.Event()
         self._thread: threading.Thread | None = None
         self._periods = DurationHistogram()
         self._computes = DurationHistogram()
@@ -218,8 +219,10 @@ class ServoLoop:
             gc.collect()
             gc.freeze()
         self._stop.clear()
+        self._scheduled.clear()
         self._thread = threading.Thread(target=self._run_loop, name='pa10-servo-loop', daemon=True)
         self._thread.start()
+        self._scheduled.wait(1.0)  # realtime / error are settled when start() returns
         return self._snapshot
 
     def stop(self, timeout: float = 2.0) -> None:
@@ -281,6 +284,7 @@ class ServoLoop:
         if self.realtime_priority > 0:
             self.error = set_realtime(self.realtime_priority)
             self.realtime = not self.error
+        self._scheduled.set()
         period_ns = self._period_ns
         next_deadline = time.monotonic_ns()
         last = next_deadline

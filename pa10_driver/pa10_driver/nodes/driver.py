@@ -71,8 +71,9 @@ SCHEMA: tuple[Param, ...] = (
           'the ROS executor; false: a thread of the driver process)', read_only=True),
     Param('publish_in_loop', True, 'publish joint_states from the thread that receives each loop snapshot '
           '(else the executor publishes it on a guard condition)', read_only=True),
-    Param('realtime_priority', 0, 'SCHED_FIFO priority of the servo-loop thread (0: normal scheduling; '
-          'needs CAP_SYS_NICE, refused otherwise with a warning)', '', (0, 99), read_only=True),
+    Param('realtime_priority', 50, 'SCHED_FIFO priority of the servo loop (its process also locks its memory); '
+          '0: normal scheduling. Needs CAP_SYS_NICE and a memlock limit; if refused, the loop runs at normal '
+          'priority and a warning says why', '', (0, 99), read_only=True),
     Param('freeze_gc', True, 'gc.freeze() start-up objects before the servo loop starts', read_only=True),
     # --- sim backend ---------------------------------------------------------------------------
     Param('sim.integration_dt', 0.001, 'largest physics substep (>= 1 kHz)', 's', (1e-5, 1e-3), read_only=True),
@@ -149,6 +150,12 @@ class DriverNode(Node):
         if isinstance(self.loop, LoopProcess):
             self.loop.on_gone = self._log_loop_gone
         self.loop.start()
+        if self.cfg['realtime_priority'] > 0:
+            status = self.loop.status()
+            if not status.realtime or status.error:
+                self.get_logger().warning(
+                    f'real-time scheduling of the servo loop incomplete: {status.error or "refused"}; a loaded '
+                    'machine can delay cycles (see pa10_driver/ARCNET.md, "Real-time loop")')
         self.create_timer(1.0 / self.cfg['driver_state_rate'], self._publish_driver_state)
         self.create_timer(1.0 / self.cfg['diagnostics_rate'], self._publish_diagnostics)
         self.get_logger().info(
