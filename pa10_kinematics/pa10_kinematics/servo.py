@@ -236,7 +236,10 @@ class ServoParams:
             whatever the timing of the command stream (0 switches it off).
         arm_angle_rate_timeout: Age [s] after which a commanded arm-angle rate counts as zero.
         held_arm_angle_singularity_multiplier: With the arm angle held, ``singularity_lower/hard``
-            apply to κ_v of ``[J; J_ψ]`` times this [-] (module doc, step 5).
+            apply to κ_v of ``[J; J_ψ]`` times this [-] (module doc, step 5). 2.2 (37/66): the E3
+            circle at ψ = 30° reaches 32 and runs undisturbed; at ψ = 0 (the fixed-ψ wrist
+            alignment, 208 on the IK path) the servo halts before the held ψ would need the wrist
+            beyond its acceleration limit.
         elbow_singularity_lower, elbow_singularity_hard: Thresholds of κ_v of the wrist centre's
             position task (the stretched/folded elbow): decelerate from the lower, halt at the hard
             one [-].
@@ -277,7 +280,7 @@ class ServoParams:
     resync_tolerance: float = 0.05
     tracking_gain: float = 10.0
     arm_angle_rate_timeout: float = 0.1
-    held_arm_angle_singularity_multiplier: float = 2.5
+    held_arm_angle_singularity_multiplier: float = 2.2
     elbow_singularity_lower: float = 8.0
     elbow_singularity_hard: float = 15.0
 
