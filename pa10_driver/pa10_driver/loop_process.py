@@ -167,6 +167,9 @@ class LoopProcess:
         self.on_gone: Callable[[str], None] | None = None
         self.backend_name = spec.backend
         self.error = ''
+        #: Exceptions raised by :attr:`on_snapshot` / :attr:`on_refused` (counted, never fatal).
+        self.event_errors = 0
+        self.last_event_error = ''
         self._stopping = False
         self._snapshot: LoopSnapshot | None = None
         self._proc: subprocess.Popen | None = None
@@ -268,8 +271,11 @@ class LoopProcess:
         """The loop's :class:`LoopStatus`; after the process is gone, the last one with a latched fault."""
         if self.running and not self.error:
             with contextlib.suppress(CommandRefused):
-                self._last_status = self._request(lambda req: ('status', req))
-                return self._last_status
+                status = self._last_status = self._request(lambda req: ('status', req))
+                if self.event_errors:
+                    note = f'{self.event_errors} snapshot handler errors, last: {self.last_event_error}'
+                    status = dataclasses.replace(status, error='; '.join(e for e in (status.error, note) if e))
+                return status
         return self._gone_status()
 
     @property
@@ -332,7 +338,8 @@ class LoopProcess:
             try:
                 self._dispatch(('snap', decode_snapshot(data)) if data[:1] == b'S' else pickle.loads(data[1:]))
             except Exception as exc:  # noqa: BLE001 - a publisher problem must not end the event thread
-                self.error = self.error or f'loop event handling: {type(exc).__name__}: {exc}'
+                self.event_errors += 1  # counted; the loop and the stream go on
+                self.last_event_error = f'{type(exc).__name__}: {exc}'
         rc = self._proc.wait() if self._proc is not None else None
         self.error = self.error or f'servo loop process exited (exit code {rc})'
         self._ready.set()

@@ -186,3 +186,16 @@ def test_the_snapshot_datagram_round_trips_every_field():
         (12.5, 0x1234, state.fault, True)
     for name in ('mode', 'value', 'servo_on', 'brake_on'):
         np.testing.assert_array_equal(getattr(back.command, name), getattr(command, name), err_msg=name)
+
+
+def test_a_failing_snapshot_handler_is_counted_and_reported_not_fatal(loop):
+    def broken() -> None:
+        raise RuntimeError('publisher gone')
+
+    loop.on_snapshot = broken
+    wait_until(lambda: loop.event_errors > 10, WAIT, 'handler errors')
+    status = loop.status()
+    assert 'publisher gone' in status.error and not status.controller.fault_latched
+    loop.on_snapshot = None
+    c0 = loop.snapshot.cycle
+    wait_until(lambda: loop.snapshot.cycle > c0 + 10, WAIT, 'snapshots after the errors')
