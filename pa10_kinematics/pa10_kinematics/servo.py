@@ -646,16 +646,19 @@ class Servo:
         self._slow = np.maximum(np.asarray(p.joint_limit_slowdown, dtype=float), 1e-9)
         self._lim_lists = tuple(x.tolist() for x in (self._stop_lo, self._stop_hi, self._slow, self._v_max,
                                                      self._a_max, self._j_max))
-        # Per joint: stop points, slow-down zone, limits and half the acceleration limit (_limit_scale_l).
-        self._lim_joints = tuple(zip(*(self._lim_lists[:4] + ([0.5 * x for x in self._lim_lists[4]],)
-                                       + self._lim_lists[4:])))
         # Beyond this distance from a stop point no bound of _limit_scale_l is below the velocity
-        # limit (with |acceleration| <= its limit): the slow-down zone, the braking distance
-        # v²/(2a) plus the jerk build-up amax·a/jmax, and the exponential tail 2 v amax/jmax.
-        free = [max(sl, vm * vm / (2.0 * a) + am * a / jm, 2.0 * vm * am / jm)
-                for (_lo, _hi, sl, vm, a, am, jm) in self._lim_joints]
+        # limit (with the commanded speed within it): the slow-down zone, the braking distance
+        # v²/(2a) plus the jerk build-up v·a/jmax (a = half the acceleration limit), and the
+        # exponential tail 2 v amax/jmax.
+        vl, al, jl = self._lim_lists[3:6]
+        free = [max(sl, vm * vm / am + vm * 0.5 * am / jm, 2.0 * vm * am / jm)
+                for sl, vm, am, jm in zip(self._lim_lists[2], vl, al, jl)]
         self._free_zone = ([x + d for x, d in zip(self._lim_lists[0], free)],
-                           [x - d for x, d in zip(self._lim_lists[1], free)], self._lim_lists[4])
+                           [x - d for x, d in zip(self._lim_lists[1], free)])
+        # Per joint: stop points, slow-down zone, limits, half the acceleration limit and the free
+        # distance (_limit_scale_l).
+        self._lim_joints = tuple(zip(*(self._lim_lists[:4] + ([0.5 * x for x in al],) + self._lim_lists[4:6]
+                                       + (free,))))
 
     def _reset_reference(self) -> None:
         self._p_ref: list[float] | None = None  # (3,) as floats, like _p_raw
@@ -1255,28 +1258,34 @@ class Servo:
     def _limit_scale_l(self, q: list[float], qd: list[float]) -> float:
         """:meth:`_limit_scale` over lists of floats.
 
-        Where every joint is farther from both stop points than the distance over which any of the
-        three bounds can fall below its velocity limit, and no acceleration exceeds its limit, the
-        scale is that of the velocity limits alone (the same value, without the per-joint bounds).
+        A joint farther from its stop point than ``free`` (the distance beyond which none of the
+        three bounds is below the velocity limit, for any commanded speed within that limit) is
+        bound by its velocity limit alone; where every joint is that far, the scale is that of the
+        velocity limits (the same value, without the per-joint bounds).
         """
-        free_lo, free_hi, amax = self._free_zone
+        free_lo, free_hi = self._free_zone
+        qd_cur = self.qd.tolist()
+        vlim = self._lim_lists[3]
         if (all(map(_le, q, free_hi)) and all(map(_ge, q, free_lo))
-                and max(map(_truediv, map(abs, self.qdd.tolist()), amax)) <= 1.0):
-            peak = max(map(_truediv, map(abs, qd), self._lim_lists[3]))
+                and max(map(_truediv, map(abs, qd_cur), vlim)) <= 1.0):
+            peak = max(map(_truediv, map(abs, qd), vlim))
             return 1.0 / peak if peak > 1.0 else 1.0
         scale = 1.0
-        for v, x, c, (lo, hi, slow, vmax, a, amax, jmax) in zip(qd, q, self.qd.tolist(), self._lim_joints):
+        for v, x, c, (lo, hi, slow, vmax, a, amax, jmax, free) in zip(qd, q, qd_cur, self._lim_joints):
             if v == 0.0:
                 continue
             d = hi - x if v > 0.0 else x - lo
-            if d < 0.0:
-                d = 0.0
             speed = abs(v)
-            allowed = vmax * d / slow if d < slow else vmax
-            rest = d - abs(c) * a / jmax
-            brake = math.sqrt(2.0 * a * rest) if rest > 0.0 else 0.0
-            tail = d * 0.5 * jmax / amax
-            allowed = min(allowed, brake, tail)
+            if d >= free and abs(c) <= vmax:
+                allowed = vmax
+            else:
+                if d < 0.0:
+                    d = 0.0
+                allowed = vmax * d / slow if d < slow else vmax
+                rest = d - abs(c) * a / jmax
+                brake = math.sqrt(2.0 * a * rest) if rest > 0.0 else 0.0
+                tail = d * 0.5 * jmax / amax
+                allowed = min(allowed, brake, tail)
             if allowed < speed * scale:
                 scale = allowed / speed
         return scale

@@ -467,3 +467,34 @@ def test_held_arm_angle_into_the_fixed_psi_wrist_singularity_halts_without_a_spi
     assert max(float(np.max(np.abs(o.velocity) / M.velocity_limits)) for o in outs) < 0.5
     assert max(abs(math.remainder(o.arm_angle, 2 * math.pi)) for o in outs) < 0.01  # ψ held, 0.6 deg
     assert min(o.orientation_error for o in outs) < 1e-3 and max(o.orientation_error for o in outs) < 0.01
+
+
+def test_joint_limit_scale_shortcuts_equal_the_per_joint_bounds():
+    """The free-zone shortcuts of the joint-limit scale give exactly the per-joint formula."""
+    s = Servo(model=M)
+    lo, hi, slow, vmax, amax, jmax = s._lim_lists
+
+    def reference(q, qd, qd_cur):
+        scale = 1.0
+        for i in range(7):
+            v = qd[i]
+            if v == 0.0:
+                continue
+            d = max(hi[i] - q[i] if v > 0.0 else q[i] - lo[i], 0.0)
+            a = 0.5 * amax[i]
+            allowed = vmax[i] * d / slow[i] if d < slow[i] else vmax[i]
+            rest = d - abs(qd_cur[i]) * a / jmax[i]
+            brake = math.sqrt(2.0 * a * rest) if rest > 0.0 else 0.0
+            allowed = min(allowed, brake, d * 0.5 * jmax[i] / amax[i])
+            if allowed < abs(v) * scale:
+                scale = allowed / abs(v)
+        return scale
+
+    rng = np.random.default_rng(11)
+    for _ in range(3000):
+        q = rng.uniform(M.q_min, M.q_max)
+        if rng.random() < 0.5:
+            q = M.ready_pose + rng.normal(scale=0.3, size=7)
+        s.qd = rng.uniform(-1.0, 1.0, 7) * np.asarray(vmax) * rng.choice([0.1, 1.0])
+        qd = (rng.normal(size=7) * np.asarray(vmax)).tolist()
+        assert s._limit_scale_l(q.tolist(), qd) == pytest.approx(reference(q, qd, s.qd.tolist()), rel=1e-12, abs=0.0)
