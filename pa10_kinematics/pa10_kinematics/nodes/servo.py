@@ -18,9 +18,10 @@ Interfaces (names and QoS from :mod:`pa10_msgs_py.names`, relative to the node's
 
 Callbacks only convert, validate and store (style.md item 3); the servo core
 (:class:`pa10_kinematics.servo.Servo`) runs in a dedicated loop thread at ``rate`` with absolute
-deadlines. With ``cycle_on_command`` a new motion command also wakes the loop: the cycle runs on
-arrival (at least half a period after the previous one) and the schedule restarts from it, so a
-command stream locks the cycles to its arrivals and a command costs no wait for the next tick.
+deadlines. With ``cycle_on_command`` the first motion command after idle (nothing published)
+wakes the loop: its cycle runs on arrival (at least half a period after the previous one) and the
+schedule restarts from it, so a motion starts without waiting for the next tick; while moving, the
+cycles keep the fixed schedule (a regular command stream to the driver).
 Invalid commands (NaN, unknown frame or joint) are refused, counted and logged; the
 status then reports ``INVALID_COMMAND`` for ``invalid_status_hold`` seconds.
 """
@@ -69,8 +70,9 @@ SCHEMA: tuple[Param, ...] = (
     Param('model_preset', 'pa10_7c', 'robot model preset (pa10_model.yaml)', read_only=True,
           choices=available_presets()),
     Param('rate', 500.0, 'servo cycle rate (command/velocity publish rate)', 'Hz', (10.0, 1000.0), read_only=True),
-    Param('cycle_on_command', True, 'run a cycle as soon as a motion command arrives (at most one per half '
-          'period) and restart the schedule from it, instead of waiting for the next tick', read_only=True),
+    Param('cycle_on_command', True, 'when idle, run a cycle as soon as a motion command arrives (at least half '
+          'a period after the last) and restart the schedule from it, instead of waiting for the next tick',
+          read_only=True),
     Param('mode', _D.mode, 'normal, or thesis (open-loop J^T (J J^T)^-1 v, for comparison)',
           choices=('normal', 'thesis')),
     Param('status_rate', 50.0, 'servo/status publish rate (also published on every code change)', 'Hz',
@@ -287,17 +289,20 @@ class ServoNode(Node):
             next_t += period
             delay = next_t - time.monotonic()
             if delay > 0:
-                # absolute deadline, or a command's arrival; stop also sets _wake (immediate shutdown)
-                if self._wake.wait(delay):
-                    self._wake.clear()
-                    early = last_t + 0.5 * period - time.monotonic()
-                    if early > 0:
-                        self._stop.wait(early)  # at most one extra cycle per half period
-                    next_t = time.monotonic()  # restart the schedule from this cycle
+                if self._cycle_on_command and publish_tail == 0:
+                    # idle: the deadline, or a command's arrival (stop also sets _wake)
+                    if self._wake.wait(delay):
+                        early = last_t + 0.5 * period - time.monotonic()
+                        if early > 0:
+                            self._stop.wait(early)  # at most one extra cycle per half period
+                        next_t = time.monotonic()  # restart the schedule from this cycle
+                else:
+                    self._stop.wait(delay)  # absolute deadline; the event makes shutdown immediate
             elif delay < -5 * period:
                 next_t = time.monotonic()  # far behind: do not try to catch up with a burst
             if self._stop.is_set():
                 break
+            self._wake.clear()  # what arrived so far is this cycle's
             t0 = time.monotonic()
             # The measured cycle (the driver applies each command until the next one arrives),
             # bounded: beyond the driver's own command timeout the arm has stopped anyway.
