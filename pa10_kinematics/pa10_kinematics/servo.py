@@ -607,6 +607,7 @@ class Servo:
         # directions of J Jᵀ, and the right-hand sides of its solve.
         self._sv_dirs: list | None = None
         self._rhs = np.zeros((3, 6))
+        self._jerk_step: tuple[float, list[float]] = (0.0, [])  # (h, joint jerk limits × h)
         self._keep: list = []  # what the null-space term keeps (_with_null_space)
         self._power_phase = 0
         self._l_max = 0.0
@@ -644,6 +645,7 @@ class Servo:
         self._stop_lo = self._q_min + np.asarray(p.joint_limit_margins, dtype=float)
         self._stop_hi = self._q_max - np.asarray(p.joint_limit_margins, dtype=float)
         self._slow = np.maximum(np.asarray(p.joint_limit_slowdown, dtype=float), 1e-9)
+        self._jerk_step = (0.0, [])  # recomputed for the new jerk limits at the next step
         self._lim_lists = tuple(x.tolist() for x in (self._stop_lo, self._stop_hi, self._slow, self._v_max,
                                                      self._a_max, self._j_max))
         # Beyond this distance from a stop point no bound of _limit_scale_l is below the velocity
@@ -845,7 +847,8 @@ class Servo:
             else:
                 lag += [0.0] * 3
             g = p.path_catch_up_gain
-            v_target = [a + g * b for a, b in zip(v_cmd, lag)]
+            v_target = [v_cmd[0] + g * lag[0], v_cmd[1] + g * lag[1], v_cmd[2] + g * lag[2],
+                        v_cmd[3] + g * lag[3], v_cmd[4] + g * lag[4], v_cmd[5] + g * lag[5]]
             v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or any(lag) else None, h)
             e_p = list(map(_sub, p_ref, k.p.tolist()))
             e_o = _rotation_error_l(self._R_ref, k.R)
@@ -938,11 +941,10 @@ class Servo:
         qd_cur, qdd_cur = self.qd.tolist(), self.qdd.tolist()
         rh = 1.0 / h
         a_direct = [(a - b) * rh for a, b in zip(target, qd_cur)]
-        direct = True
-        for a, b, am, jm in zip(a_direct, qdd_cur, amax, jmax):
-            if not (abs(a) <= am and abs(a - b) <= jm * h):
-                direct = False
-                break
+        if self._jerk_step[0] != h:
+            self._jerk_step = (h, [x * h for x in jmax])
+        direct = (all(map(_le, map(abs, a_direct), amax))
+                  and all(map(_le, map(abs, map(_sub, a_direct, qdd_cur)), self._jerk_step[1])))
         if direct:
             # The target is reachable within the acceleration and jerk limits in this cycle: take it
             # (ruckig would add a lag of a few cycles to every smooth change, joint by joint).
@@ -979,13 +981,15 @@ class Servo:
         # Advance the references with the scaled feed-forward.
         if cartesian and self._p_ref is not None and self._R_ref is not None:
             f = scale * h
-            if any(v_cmd[:3]):
-                self._p_raw = [a + f * b for a, b in zip(self._p_raw, v_cmd[:3])]
-            if any(v_cmd[3:]):
+            if v_cmd[0] or v_cmd[1] or v_cmd[2]:
+                a0, a1, a2 = self._p_raw
+                self._p_raw = [a0 + f * v_cmd[0], a1 + f * v_cmd[1], a2 + f * v_cmd[2]]
+            if v_cmd[3] or v_cmd[4] or v_cmd[5]:
                 self._R_raw = _exp_so3([f * x for x in v_cmd[3:]]) @ self._R_raw
-            if any(v_ff[:3]):
-                self._p_ref = [a + f * b for a, b in zip(self._p_ref, v_ff[:3])]
-            if any(v_ff[3:]):
+            if v_ff[0] or v_ff[1] or v_ff[2]:
+                a0, a1, a2 = self._p_ref
+                self._p_ref = [a0 + f * v_ff[0], a1 + f * v_ff[1], a2 + f * v_ff[2]]
+            if v_ff[3] or v_ff[4] or v_ff[5]:
                 self._R_ref = _exp_so3([f * x for x in v_ff[3:]]) @ self._R_ref
             if scale < 1.0 - 1e-9 or lam2 > 0.0:
                 # Decelerated, halted or damped: the arm cannot follow the command, so the reference
