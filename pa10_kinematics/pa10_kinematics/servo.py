@@ -1023,8 +1023,9 @@ class Servo:
         σ_max² (from below). J changes little in a cycle, so the directions stay converged; near a
         singularity the gap to the next singular value is large and one step converges further.
         Where a decision depends on the singular values (σ_min near the damping threshold, κ_v
-        near ``singularity_lower``) the cycle takes the exact eigendecomposition instead, so damping
-        and deceleration are those of :func:`_dls`; elsewhere only the reported κ is estimated.
+        of J near its deceleration threshold) the cycle takes the exact eigendecomposition instead,
+        so damping and deceleration are those of :func:`_dls`; elsewhere only the reported κ and
+        σ_max in the held-arm-angle condition (:meth:`_held_condition`, ≥ κ_v of J) are estimated.
         """
         p = self.params
         dirs = self._sv_dirs
@@ -1055,7 +1056,8 @@ class Servo:
         l_min = xy / yy
         kappa_v = math.sqrt(max(l_max * vx / vv, 1.0)) if vv > 0.0 else 1.0
         eps = p.damping_threshold
-        if l_min < 4.0 * eps * eps or kappa_v > 0.8 * p.singularity_lower:
+        lower = p.singularity_lower * (p.held_arm_angle_singularity_multiplier if J_psi is not None else 1.0)
+        if l_min < 4.0 * eps * eps or kappa_v > 0.8 * lower:
             return self._dls_exact(J, v, J_psi, psi_rate)
         fy = 1.0 / math.sqrt(yy)
         dirs[0] = [b * fy for b in y]
