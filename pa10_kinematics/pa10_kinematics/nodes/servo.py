@@ -92,10 +92,17 @@ SCHEMA: tuple[Param, ...] = (
     Param('damping_threshold', _D.damping_threshold, 'damping starts below this smallest singular value', '',
           (1e-6, 1.0)),
     Param('max_damping', _D.max_damping, 'damping factor at a zero singular value', '', (0.0, 1.0)),
-    Param('singularity_lower', _D.singularity_lower, 'condition number (along the motion) where deceleration '
-          'starts', '', (1.0, 1e6)),
-    Param('singularity_hard', _D.singularity_hard, 'condition number (along the motion) where the motion halts',
-          '', (1.0, 1e6)),
+    Param('singularity_lower', _D.singularity_lower, 'condition number (along the motion) of the executed task '
+          'where deceleration starts', '', (1.0, 1e6)),
+    Param('singularity_hard', _D.singularity_hard, 'condition number (along the motion) of the executed task '
+          'where the motion halts', '', (1.0, 1e6)),
+    Param('held_arm_angle_singularity_multiplier', _D.held_arm_angle_singularity_multiplier, 'with the arm '
+          'angle held, the two thresholds above apply to the condition number of [J; J_psi] times this', '',
+          (1.0, 100.0)),
+    Param('elbow_singularity_lower', _D.elbow_singularity_lower, 'condition number (along the motion) of the '
+          'wrist-centre position task (stretched/folded elbow) where deceleration starts', '', (1.0, 1e6)),
+    Param('elbow_singularity_hard', _D.elbow_singularity_hard, 'condition number of the wrist-centre position '
+          'task where the motion halts', '', (1.0, 1e6)),
     Param('leaving_singularity_multiplier', _D.leaving_singularity_multiplier, 'both thresholds are multiplied '
           'by this when the motion leads away from the singularity', '', (1.0, 100.0)),
     Param('joint_limit_margins', list(_D.joint_limit_margins), 'stop distance inside each position limit', 'rad',
