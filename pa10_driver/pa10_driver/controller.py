@@ -32,7 +32,7 @@ import numpy as np
 
 from pa10_driver import safety
 from pa10_driver.backend import N_AXES, ArmState, AxisCommand, AxisMode
-from pa10_driver.trajectory import ReferenceGenerator, Waypoint, waypoint_velocities
+from pa10_driver.trajectory import ReferenceGenerator, waypoint_velocities
 
 #: The PA10 controller stops after this many cycles without a command (pa10_arcnet_protocol.md
 #: 4.1); the driver treats as many missed replies in a row as a fault.
@@ -88,6 +88,53 @@ class Counters:
 
 class CommandRefused(ValueError):
     """A command or request the driver refuses; ``reason`` says why."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PreparedTrajectory:
+    """A validated trajectory, clamped to the limits, with its waypoint velocities (see :func:`prepare_trajectory`).
+
+    Attributes:
+        idx: ``(k,)`` axes named by the trajectory.
+        times: ``(n,)`` [s]. positions, velocities: ``(n, k)`` [rad, rad/s].
+        clamped: Some value was clamped to a limit.
+    """
+
+    idx: np.ndarray
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    clamped: bool
+
+
+def prepare_trajectory(idx: np.ndarray, times: np.ndarray, positions: np.ndarray, velocities: np.ndarray | None,
+                       q_min: np.ndarray, q_max: np.ndarray, v_max: np.ndarray, limit_margin: float,
+                       ) -> PreparedTrajectory:
+    """Validate and clamp a trajectory and derive its waypoint velocities; no controller state.
+
+    The costly part of a trajectory command, so that a caller can run it outside the loop lock
+    (the driver node does, in its own process).
+
+    Args:
+        idx: ``(k,)`` axes named; times ``(n,)`` [s]; positions ``(n, k)`` [rad]; velocities ``(n, k)``
+            [rad/s] or ``None`` (central differences, zero at the ends).
+        q_min, q_max, v_max: ``(7,)`` limits; limit_margin: positions are clamped this far inside [rad].
+
+    Raises:
+        CommandRefused: times not non-decreasing or negative.
+    """
+    idx = np.asarray(idx, dtype=int)
+    times = np.asarray(times, dtype=float)
+    if len(times) and (np.any(np.diff(times) < 0) or times[0] < 0):
+        raise CommandRefused('trajectory refused: time_from_start must be non-decreasing and >= 0')
+    pos, clamped = safety.clamp_positions(np.asarray(positions, dtype=float).reshape(len(times), len(idx)),
+                                          q_min[idx], q_max[idx], limit_margin)
+    if velocities is None:
+        vel = waypoint_velocities(times, pos, v_max[idx])
+    else:
+        vel, c2 = safety.clamp(np.asarray(velocities, dtype=float).reshape(pos.shape), v_max[idx])
+        clamped = clamped or c2
+    return PreparedTrajectory(idx, times, pos, vel, bool(clamped))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -367,6 +414,9 @@ class Controller:
                            velocities: np.ndarray | None) -> None:
         """Follow a trajectory (TRAJECTORY mode), replacing a running one smoothly.
 
+        :func:`prepare_trajectory` with this controller's limits, then :meth:`command_prepared_trajectory`
+        (a caller holding the loop lock can prepare first, without it).
+
         Args:
             idx: ``(k,)`` axes named by the trajectory; the others keep their current target.
             times: ``(n,)`` time from start of each point [s], non-decreasing, ≥ 0.
@@ -377,28 +427,35 @@ class Controller:
         Raises:
             CommandRefused: wrong mode, brakes engaged, or times not increasing (counted).
         """
+        try:
+            prepared = prepare_trajectory(idx, times, positions, velocities, self.q_min, self.q_max, self.v_max,
+                                          self.config.limit_margin)
+        except CommandRefused as exc:
+            self.refuse(str(exc))
+            raise
+        self.command_prepared_trajectory(prepared)
+
+    def command_prepared_trajectory(self, trajectory: PreparedTrajectory) -> None:
+        """Follow a :class:`PreparedTrajectory` (TRAJECTORY mode): O(n) array copies, nothing per point.
+
+        Raises:
+            CommandRefused: wrong mode or brakes engaged (counted).
+        """
         self._accept(Mode.TRAJECTORY, 'trajectory')
-        n = len(times)
+        tr = trajectory
+        n = len(tr.times)
         if n == 0:
             self.gen.set_target(self.gen.q)
             self._count(False)
             return
-        if np.any(np.diff(times) < 0) or times[0] < 0:
-            self.refuse('trajectory refused: time_from_start must be non-decreasing and >= 0')
-            raise CommandRefused(self.counters.last_rejection)
-        full = np.tile(self.gen.target, (n, 1))
-        full[:, idx] = positions
-        full, clamped = safety.clamp_positions(full, self.q_min, self.q_max, self.config.limit_margin)
-        if velocities is None:
-            vel = waypoint_velocities(np.asarray(times, dtype=float), full, self.v_max)
-        else:
-            vel = np.zeros_like(full)
-            vel[:, idx] = velocities
-            vel, c2 = safety.clamp(vel, self.v_max)
-            clamped = clamped or c2
+        full = np.empty((n, N_AXES))
+        full[:] = self.gen.target  # the axes the trajectory does not name keep their target
+        full[:, tr.idx] = tr.positions
+        vel = np.zeros((n, N_AXES))
+        vel[:, tr.idx] = tr.velocities
         vel[-1] = 0.0
-        self.gen.set_waypoints([Waypoint(full[k], vel[k], float(times[k])) for k in range(n)])
-        self._count(clamped)
+        self.gen.set_waypoint_arrays(tr.times, full, vel)
+        self._count(tr.clamped)
 
     def _fresh_stream(self, now: float) -> None:
         self._last_command_time = now
@@ -525,6 +582,12 @@ class Controller:
             if self.mode == Mode.EFFORT:
                 self._vel_out = np.clip(qd, -self.v_max, self.v_max)
             self._eff_active[:] = False
+
+    def latch_fault(self, reason: str) -> None:
+        """Latch a fault from outside the controller (the loop's own failure): brakes until :meth:`reset`."""
+        if not self.fault_latched:
+            self.fault_latched = True
+            self.fault_message = reason
 
     def _check_fault(self, state: ArmState) -> None:
         if self._fault_grace > 0:

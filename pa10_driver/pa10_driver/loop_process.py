@@ -37,6 +37,7 @@ import struct
 import subprocess
 import sys
 import threading
+import time
 from collections.abc import Callable, Mapping
 from multiprocessing.connection import Connection
 from typing import Any
@@ -52,6 +53,10 @@ GIL_SWITCH_INTERVAL = 0.0002
 
 #: Largest event datagram [bytes] (a snapshot is 0.5 KB, a status ~1.5 KB).
 _EVENT_SIZE = 1 << 16
+#: Send buffer of the loop process's event socket [bytes] (the kernel doubles it; ~50 ms of snapshots).
+EVENT_SEND_BUFFER = 16 * 1024
+#: Longest a node-side send may block [s] (a loop process that stopped reading is then gone).
+REQUEST_SEND_TIMEOUT = 0.5
 
 # A snapshot datagram: b'S', then cycle, wall time, the ArmState (position, velocity, effort,
 # stamp, powered, brake_on, alarm_codes, comm_alarm_code, at_limit, missed) and the AxisCommand
@@ -170,6 +175,7 @@ class LoopProcess:
         #: Exceptions raised by :attr:`on_snapshot` / :attr:`on_refused` (counted, never fatal).
         self.event_errors = 0
         self.last_event_error = ''
+        self._event_errors_reported = 0
         self._stopping = False
         self._snapshot: LoopSnapshot | None = None
         self._proc: subprocess.Popen | None = None
@@ -195,11 +201,17 @@ class LoopProcess:
         env = dict(os.environ)
         # the same modules as this process (an install space, a venv, a test's sys.path)
         env['PYTHONPATH'] = os.pathsep.join(p for p in sys.path if p)
+        env.setdefault('OPENBLAS_NUM_THREADS', '1')  # 7x7 algebra: no BLAS worker threads (nor their locked memory)
         fds = (req_child.fileno(), ev_child.fileno())
+        # a send to a loop process that stopped reading fails after REQUEST_SEND_TIMEOUT instead of blocking
+        sec = int(REQUEST_SEND_TIMEOUT)
+        req_parent.setsockopt(socket.SOL_SOCKET, socket.SO_SNDTIMEO,
+                              struct.pack('ll', sec, int((REQUEST_SEND_TIMEOUT - sec) * 1e6)))
         try:
+            # its own session: a terminal's Ctrl-C reaches the node only, which stops the loop in order
             self._proc = subprocess.Popen(
                 [sys.executable, '-P', '-m', 'pa10_driver.loop_process', str(fds[0]), str(fds[1])],
-                pass_fds=fds, env=env, close_fds=True)
+                pass_fds=fds, env=env, close_fds=True, start_new_session=True)
         except OSError as exc:
             raise LoopProcessError(f'cannot start the servo loop process: {exc}') from exc
         finally:
@@ -218,19 +230,32 @@ class LoopProcess:
         return self._snapshot
 
     def stop(self, timeout: float = 3.0) -> None:
-        """Stop the loop (brakes on, backend closed), wait for the process to exit. Safe twice."""
+        """Stop the loop (brakes on, backend closed), wait for the process to exit. Safe twice.
+
+        Asks the process to stop; if it does not exit within ``timeout`` s, SIGTERM (it still brakes
+        and closes), and only then SIGKILL.
+        """
         self._stopping = True
-        with contextlib.suppress(OSError, ValueError, AttributeError):
-            self._send(('stop',))
-        if self._proc is not None:
+        if self._send_lock.acquire(timeout=timeout):
             try:
-                self._proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                self._proc.kill()
-                self._proc.wait(timeout)
+                with contextlib.suppress(OSError, ValueError, AttributeError):
+                    if self._requests is not None:
+                        self._requests.send(('stop',))
+            finally:
+                self._send_lock.release()
+        if self._proc is not None:
+            for action in (None, self._proc.terminate, self._proc.kill):
+                if action is not None:
+                    action()
+                try:
+                    self._proc.wait(timeout)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
         if self._thread is not None:
             self._thread.join(timeout)
-            self._thread = None
+            if not self._thread.is_alive():
+                self._thread = None
         for closer in (self._requests, self._events):
             with contextlib.suppress(OSError, AttributeError):
                 closer.close()
@@ -263,17 +288,19 @@ class LoopProcess:
             CommandRefused: the controller refuses, or the loop process is gone or does not answer.
         """
         if not reply:
-            self._send_or_refuse(('call', 0, method, args, kwargs))
+            self._send_or_refuse(('call', 0, 0.0, method, args, kwargs))
             return None
-        return self._request(lambda req: ('call', req, method, args, kwargs))
+        return self._request(lambda req, deadline: ('call', req, deadline, method, args, kwargs))
 
     def status(self) -> LoopStatus:
         """The loop's :class:`LoopStatus`; after the process is gone, the last one with a latched fault."""
         if self.running and not self.error:
             with contextlib.suppress(CommandRefused):
-                status = self._last_status = self._request(lambda req: ('status', req))
-                if self.event_errors:
-                    note = f'{self.event_errors} snapshot handler errors, last: {self.last_event_error}'
+                status = self._last_status = self._request(lambda req, deadline: ('status', req, deadline))
+                new_errors = self.event_errors - self._event_errors_reported
+                self._event_errors_reported = self.event_errors
+                if new_errors:  # since the last status: a transient error does not stay reported
+                    note = f'{new_errors} snapshot handler errors, last: {self.last_event_error}'
                     status = dataclasses.replace(status, error='; '.join(e for e in (status.error, note) if e))
                 return status
         return self._gone_status()
@@ -305,13 +332,15 @@ class LoopProcess:
         except (OSError, ValueError) as exc:
             raise CommandRefused(f'servo loop process gone: {self.error or exc}') from exc
 
-    def _request(self, build: Callable[[int], tuple]) -> Any:
+    def _request(self, build: Callable[[int, float], tuple]) -> Any:
         req = next(self._ids)
         slot = [threading.Event(), False, None]
         with self._pending_lock:
             self._pending[req] = slot
         try:
-            self._send_or_refuse(build(req))
+            # the loop process refuses the request after the deadline, so a call reported as timed
+            # out is never applied later
+            self._send_or_refuse(build(req, time.monotonic() + self.reply_timeout))
             if not slot[0].wait(self.reply_timeout):
                 raise CommandRefused(f'servo loop process did not answer within {self.reply_timeout} s')
         finally:
@@ -328,31 +357,44 @@ class LoopProcess:
         if self.spec.realtime_priority > 1:
             # the snapshots are published from here: just below the loop, above everything normal
             set_realtime(self.spec.realtime_priority - 1)
+        sock = self._events
         while True:
             try:
-                data = self._events.recv(_EVENT_SIZE)
+                batch = [sock.recv(_EVENT_SIZE)]
+                while batch[-1]:  # what else is queued: handled in order, only the newest snapshot published
+                    try:
+                        batch.append(sock.recv(_EVENT_SIZE, socket.MSG_DONTWAIT))
+                    except BlockingIOError:
+                        break
             except OSError:
-                data = b''
-            if not data:
+                batch = [b'']
+            newest = max((i for i, d in enumerate(batch) if d[:1] == b'S'), default=-1)
+            for i, data in enumerate(batch):
+                if not data or (data[:1] == b'S' and i != newest):
+                    continue
+                try:
+                    self._dispatch(('snap', decode_snapshot(data)) if data[:1] == b'S' else pickle.loads(data[1:]))
+                except Exception as exc:  # noqa: BLE001 - a publisher problem must not end the event thread
+                    self.event_errors += 1  # counted; the loop and the stream go on
+                    self.last_event_error = f'{type(exc).__name__}: {exc}'
+            if not batch[-1]:
                 break
-            try:
-                self._dispatch(('snap', decode_snapshot(data)) if data[:1] == b'S' else pickle.loads(data[1:]))
-            except Exception as exc:  # noqa: BLE001 - a publisher problem must not end the event thread
-                self.event_errors += 1  # counted; the loop and the stream go on
-                self.last_event_error = f'{type(exc).__name__}: {exc}'
         rc = self._proc.wait() if self._proc is not None else None
         self.error = self.error or f'servo loop process exited (exit code {rc})'
         self._ready.set()
-        if self.on_gone is not None and self._snapshot is not None and not self._stopping:
-            self.on_gone(self.error)
         with self._pending_lock:
             for slot in self._pending.values():
                 slot[1], slot[2] = False, f'servo loop process gone: {self.error}'
                 slot[0].set()
+        if self.on_gone is not None and self._snapshot is not None and not self._stopping:
+            with contextlib.suppress(Exception):
+                self.on_gone(self.error)
 
     def _dispatch(self, msg: tuple) -> None:
         kind = msg[0]
         if kind == 'snap':
+            if self._snapshot is not None and msg[1].cycle <= self._snapshot.cycle:
+                return  # not newer than what the node has
             self._snapshot = msg[1]
             if self.on_snapshot is not None:
                 self.on_snapshot()
@@ -375,18 +417,30 @@ class LoopProcess:
 
 # ----------------------------------------------------------------------------------- the process
 class _Server:
-    """The loop process's side: builds and runs the loop, answers requests, streams snapshots."""
+    """The loop process's side: builds and runs the loop, answers requests, streams snapshots.
 
-    def __init__(self, requests: Connection, events: socket.socket) -> None:
+    Args:
+        requests: The framed request stream from the node.
+        request_socket: The same stream as a socket (``shutdown`` ends a blocked ``recv``: SIGTERM
+            and a loop thread that ended by itself stop the process through it).
+        events: The datagram socket to the node.
+    """
+
+    def __init__(self, requests: Connection, request_socket: socket.socket, events: socket.socket) -> None:
         self.requests = requests
+        self.request_socket = request_socket
         self.events = events
         self.loop: ServoLoop | None = None
         self.dropped = 0
         self.memory_error = ''
-
+        self.stopping = False
 
     def emit(self, msg: tuple | bytes, wait: bool = True) -> None:
-        data = msg if isinstance(msg, bytes) else b'P' + pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            data = msg if isinstance(msg, bytes) else b'P' + pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as exc:  # noqa: BLE001 - an unpicklable reply must not end the loop
+            data = b'P' + pickle.dumps(('reply', msg[1], False, f'reply not sendable: {exc}')
+                                       if msg[0] == 'reply' else ('refused', f'event not sendable: {exc}'))
         try:
             self.events.send(data, 0 if wait else socket.MSG_DONTWAIT)
         except BlockingIOError:
@@ -394,44 +448,72 @@ class _Server:
         except OSError:
             pass  # the node is gone; the request stream's end stops the loop
 
+    def end(self) -> None:
+        """Make the request loop end (from a signal handler or another thread): the loop then stops."""
+        self.stopping = True
+        with contextlib.suppress(OSError):
+            self.request_socket.shutdown(socket.SHUT_RDWR)
+
     def serve(self) -> int:
         kind, spec = self.requests.recv()
         if kind != 'init':
             return 2
+        loop = None
         try:
-            loop = build_loop(spec)
-            loop.start()
-        except (BackendError, ValueError) as exc:
-            self.emit(('error', str(exc)))
-            return 1
-        self.loop = loop
-        if spec.realtime_priority > 0:
-            set_realtime(spec.realtime_priority)  # this thread takes the interpreter lock beside the loop
-            self.memory_error = lock_memory()
-        loop.on_snapshot = lambda: self.emit(encode_snapshot(loop.snapshot), wait=False)
-        loop.on_refused = lambda reason: self.emit(('refused', reason))
-        self.emit(('ready', loop.snapshot, loop.backend.name))
-        try:
-            while True:
+            try:
+                loop = build_loop(spec)
+            except (BackendError, ValueError) as exc:
+                self.emit(('error', str(exc)))
+                return 1
+            self.loop = loop
+            if spec.realtime_priority > 0:
+                # before the loop runs: locking ~150 MB takes tens of ms; this thread takes the
+                # interpreter lock beside the loop thread, so it runs at the loop's priority
+                self.memory_error = lock_memory()
+                set_realtime(spec.realtime_priority)
+            try:
+                loop.start()
+            except (BackendError, ValueError) as exc:
+                self.emit(('error', str(exc)))
+                return 1
+            self.emit(('ready', loop.snapshot, loop.backend.name))
+            loop.on_snapshot = lambda: self.emit(encode_snapshot(loop.snapshot), wait=False)
+            loop.on_refused = lambda reason: self.emit(('refused', reason))
+            watcher = threading.Thread(target=self._watch, args=(loop,), name='pa10-loop-watch', daemon=True)
+            watcher.start()
+            while not self.stopping:
                 try:
                     msg = self.requests.recv()
                 except (EOFError, OSError):
-                    break  # the node is gone
+                    break  # the node is gone, or end()
                 if msg[0] == 'stop':
                     break
                 self.handle(msg)
         finally:
-            loop.on_snapshot = None
-            loop.stop()
+            # No signal may interrupt the stop: the brakes and the backend's close must go out.
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGTERM})
+            if loop is not None:
+                loop.on_snapshot = None
+                loop.stop()
         return 0
+
+    def _watch(self, loop: ServoLoop) -> None:
+        """A loop thread that ended by itself (it braked) ends the process, so the node sees it gone."""
+        loop.ended.wait()
+        if not self.stopping:
+            self.end()
 
     def handle(self, msg: tuple) -> None:
         loop = self.loop
         assert loop is not None
-        kind, req = msg[0], msg[1]
+        req = 0
         try:
+            kind, req, deadline = msg[0], msg[1], msg[2]
+            if deadline and time.monotonic() > deadline:
+                # the node has given up waiting: applying it now would surprise the caller
+                raise CommandRefused('request expired before the loop process took it')
             if kind == 'call':
-                _, _, method, args, kwargs = msg
+                method, args, kwargs = msg[3], msg[4], msg[5]
                 value = loop.call(method, *args, reply=req != 0, **kwargs)
             elif kind == 'status':
                 value = loop.status()
@@ -442,17 +524,16 @@ class _Server:
             else:
                 raise CommandRefused(f'unknown request {kind!r}')
         except CommandRefused as exc:
-            if req:
-                self.emit(('reply', req, False, str(exc)))
+            self._refused(req, str(exc))
             return
         except Exception as exc:  # noqa: BLE001 - a bad request must not end the loop
-            if req:
-                self.emit(('reply', req, False, f'{type(exc).__name__}: {exc}'))
-            elif loop.on_refused is not None:
-                loop.on_refused(f'{type(exc).__name__}: {exc}')
+            self._refused(req, f'{type(exc).__name__}: {exc}')
             return
         if req:
             self.emit(('reply', req, True, value))
+
+    def _refused(self, req: int, reason: str) -> None:
+        self.emit(('reply', req, False, reason) if req else ('refused', reason))
 
 
 def lock_memory() -> str:
@@ -480,17 +561,19 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the node decides when the loop stops
-
-    def on_term(_signum, _frame):
-        raise SystemExit(0)  # unwinds through serve(): loop stopped, brakes on, backend closed
-
-    signal.signal(signal.SIGTERM, on_term)
+    request_socket = socket.socket(fileno=int(argv[0]))
+    requests = Connection(os.dup(request_socket.fileno()))
+    events = socket.socket(fileno=int(argv[1]))
+    # a small send buffer: a node that stops reading loses snapshots after ~50 ms, not ~330 ms of backlog
+    events.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, EVENT_SEND_BUFFER)
+    server = _Server(requests, request_socket, events)
+    # SIGTERM (systemd, the parent-death signal) only ends the request loop; serve() then stops the
+    # loop with SIGTERM blocked, so a second signal cannot cut the brake and close short.
+    signal.signal(signal.SIGTERM, lambda _signum, _frame: server.end())
     _exit_with_parent()
     # The loop thread waits at most this long for the interpreter lock (default 5 ms: 2.5 cycles).
     sys.setswitchinterval(GIL_SWITCH_INTERVAL)
-    requests = Connection(int(argv[0]))
-    events = socket.socket(fileno=int(argv[1]))
-    return _Server(requests, events).serve()
+    return server.serve()
 
 
 if __name__ == '__main__':

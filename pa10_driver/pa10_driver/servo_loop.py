@@ -192,6 +192,8 @@ class ServoLoop:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._scheduled = threading.Event()
+        #: Set when the loop thread has ended (stopped, or failed: then :attr:`error` says why).
+        self.ended = threading.Event()
         self._thread: threading.Thread | None = None
         self._periods = DurationHistogram()
         self._computes = DurationHistogram()
@@ -220,6 +222,7 @@ class ServoLoop:
             gc.freeze()
         self._stop.clear()
         self._scheduled.clear()
+        self.ended.clear()
         self._thread = threading.Thread(target=self._run_loop, name='pa10-servo-loop', daemon=True)
         self._thread.start()
         self._scheduled.wait(1.0)  # realtime / error are settled when start() returns
@@ -261,9 +264,9 @@ class ServoLoop:
         Raises:
             CommandRefused: the controller refuses (only with ``reply=True``).
         """
-        if method.startswith('_') or not callable(getattr(Controller, method, None)):
-            raise CommandRefused(f'no controller method {method!r}')
         try:
+            if method.startswith('_') or not callable(getattr(Controller, method, None)):
+                raise CommandRefused(f'no controller method {method!r}')
             with self._lock:
                 return getattr(self.controller, method)(*args, **kwargs)
         except CommandRefused as exc:
@@ -285,6 +288,21 @@ class ServoLoop:
             self.error = set_realtime(self.realtime_priority)
             self.realtime = not self.error
         self._scheduled.set()
+        try:
+            self._cycles()
+        except BaseException as exc:  # noqa: BLE001 - whatever ends the loop, the arm brakes
+            self.error = f'servo loop ended: {type(exc).__name__}: {exc}'
+            with self._lock:
+                self.controller.latch_fault(self.error)
+                self.controller.disable()
+            with contextlib.suppress(Exception):
+                self.backend.exchange(AxisCommand.hold(brakes=True), self.period)
+            with contextlib.suppress(Exception):
+                self.backend.close()
+        finally:
+            self.ended.set()
+
+    def _cycles(self) -> None:
         period_ns = self._period_ns
         next_deadline = time.monotonic_ns()
         last = next_deadline
@@ -316,7 +334,12 @@ class ServoLoop:
         now_ns = time.monotonic_ns() if now_ns is None else now_ns
         assert self._state is not None, 'start() (or open_for_test()) first'
         with self._lock:
-            cmd = self.controller.compute(self._state, now_ns * 1e-9, dt)
+            try:
+                cmd = self.controller.compute(self._state, now_ns * 1e-9, dt)
+            except Exception as exc:  # noqa: BLE001 - a controller bug must brake the arm, not end the loop
+                cmd = AxisCommand.hold(brakes=True)
+                self.error = f'controller raised {type(exc).__name__}: {exc}'
+                self.controller.latch_fault(self.error)
             clear = self.controller.clear_alarms_requested
             self.controller.clear_alarms_requested = False
         if clear:

@@ -33,30 +33,30 @@ class Waypoint:
 
 
 def waypoint_velocities(times: np.ndarray, positions: np.ndarray, v_max: np.ndarray) -> np.ndarray:
-    """Velocities at waypoints where the trajectory gives none: central differences, zero at the end.
+    """Velocities at waypoints where the trajectory gives none: central differences, zero at the ends.
+
+    The first point takes the current state (no target velocity), the last is a stop, and a joint
+    whose path turns back at a point gets zero velocity there (it keeps its position between the
+    neighbours). Vectorised: a long trajectory costs microseconds per thousand points.
 
     Args:
-        times: ``(n,)`` [s], increasing.
-        positions: ``(n, 7)`` [rad].
-        v_max: ``(7,)`` velocity limits [rad/s] (the result is clipped to them).
+        times: ``(n,)`` [s], non-decreasing.
+        positions: ``(n, k)`` [rad].
+        v_max: ``(k,)`` velocity limits [rad/s] (the result is clipped to them).
 
     Returns:
-        ``(n, 7)`` [rad/s].
+        ``(n, k)`` [rad/s].
     """
-    n = len(times)
+    positions = np.asarray(positions, dtype=float)
     v = np.zeros_like(positions)
-    for k in range(n - 1):
-        t_prev, p_prev = (times[k - 1], positions[k - 1]) if k > 0 else (None, None)
-        t_next, p_next = times[k + 1], positions[k + 1]
-        if t_prev is None:
-            continue  # the first point takes the current state, not a target velocity
-        dt = t_next - t_prev
-        if dt > 0:
-            # Zero velocity where the path turns back (keeps the position between the points).
-            d1, d2 = positions[k] - p_prev, p_next - positions[k]
-            vk = (p_next - p_prev) / dt
-            vk[d1 * d2 <= 0] = 0.0
-            v[k] = vk
+    if len(times) < 3:
+        return v
+    times = np.asarray(times, dtype=float)
+    dt = (times[2:] - times[:-2])[:, None]
+    inner = np.divide(positions[2:] - positions[:-2], dt, out=np.zeros_like(positions[1:-1]), where=dt > 0)
+    turning = (positions[1:-1] - positions[:-2]) * (positions[2:] - positions[1:-1]) <= 0
+    inner[turning] = 0.0
+    v[1:-1] = inner
     return np.clip(v, -v_max, v_max)
 
 
@@ -81,7 +81,11 @@ class ReferenceGenerator:
         self.q = np.zeros(self.n)
         self.qd = np.zeros(self.n)
         self.qdd = np.zeros(self.n)
-        self._waypoints: list[Waypoint] = []
+        # waypoints as arrays (times (n,), positions and velocities (n, 7)) and the next one's index
+        self._wp_times = np.zeros(0)
+        self._wp_pos = np.zeros((0, self.n))
+        self._wp_vel = np.zeros((0, self.n))
+        self._wp_next = 0
         self._segment_start = 0.0
         self._elapsed = 0.0
         self.active = False
@@ -92,7 +96,7 @@ class ReferenceGenerator:
         self.q = np.array(q, dtype=float)
         self.qd = np.zeros(self.n) if qd is None else np.clip(np.asarray(qd, dtype=float), -self.v_max, self.v_max)
         self.qdd = np.zeros(self.n)
-        self._waypoints = []
+        self._clear_waypoints()
         self.active = False
         self._set_target(self.q if qd is None else self.q, np.zeros(self.n), 0.0)
 
@@ -117,23 +121,44 @@ class ReferenceGenerator:
             min_duration: The motion takes at least this long [s] (a streamed target re-set every
                 cycle with a horizon: the reference then moves with the stream instead of racing it).
         """
-        self._waypoints = []
+        self._clear_waypoints()
         v = np.zeros(self.n) if qd is None else np.clip(np.asarray(qd, dtype=float), -self.v_max, self.v_max)
         self._set_target(q, v, min_duration)
         self.active = True
 
     def set_waypoints(self, waypoints: list[Waypoint]) -> None:
         """Follow ``waypoints`` in order (replacing any running motion smoothly)."""
-        self._waypoints = list(waypoints)
+        if not waypoints:
+            self.set_waypoint_arrays(np.zeros(0), np.zeros((0, self.n)), np.zeros((0, self.n)))
+            return
+        self.set_waypoint_arrays(np.array([w.time for w in waypoints], dtype=float),
+                                 np.array([w.position for w in waypoints], dtype=float),
+                                 np.array([w.velocity for w in waypoints], dtype=float))
+
+    def set_waypoint_arrays(self, times: np.ndarray, positions: np.ndarray, velocities: np.ndarray) -> None:
+        """Follow the waypoints ``times`` ``(n,)`` [s], ``positions``, ``velocities`` ``(n, 7)`` in order.
+
+        Replaces any running motion smoothly; O(1) in ``n`` (the arrays are kept, not copied into objects).
+        """
+        self._wp_times, self._wp_pos, self._wp_vel = times, positions, velocities
+        self._wp_next = 0
         self._elapsed = 0.0
         self._segment_start = 0.0
-        self.active = bool(self._waypoints)
-        if self._waypoints:
+        self.active = len(times) > 0
+        if self.active:
             self._next_waypoint()
 
+    def _clear_waypoints(self) -> None:
+        self._wp_next = len(self._wp_times)
+
+    @property
+    def _waypoints_left(self) -> bool:
+        return self._wp_next < len(self._wp_times)
+
     def _next_waypoint(self) -> None:
-        wp = self._waypoints.pop(0)
-        self._set_target(wp.position, wp.velocity, wp.time - self._elapsed)
+        k = self._wp_next
+        self._wp_next += 1
+        self._set_target(self._wp_pos[k], self._wp_vel[k], float(self._wp_times[k]) - self._elapsed)
 
     @property
     def trajectory_active(self) -> bool:
@@ -154,7 +179,7 @@ class ReferenceGenerator:
         if res not in (Result.Working, Result.Finished):
             # Infeasible target (should not happen with clipped inputs): stop where we are.
             self.error = f'ruckig: {res}'
-            self._waypoints = []
+            self._clear_waypoints()
             self._set_target(self.q, np.zeros(self.n), 0.0)
             res = self._otg.update(self._inp, self._out)
             if res not in (Result.Working, Result.Finished):
@@ -168,7 +193,7 @@ class ReferenceGenerator:
         out.pass_to_input(self._inp)
         self._elapsed += dt
         if res == Result.Finished:
-            if self._waypoints:
+            if self._waypoints_left:
                 self._next_waypoint()
             elif any(self._inp.target_velocity):
                 self._set_target(self.target, np.zeros(self.n), 0.0)  # arrived moving: stop, come back

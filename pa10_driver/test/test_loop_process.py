@@ -199,3 +199,38 @@ def test_a_failing_snapshot_handler_is_counted_and_reported_not_fatal(loop):
     loop.on_snapshot = None
     c0 = loop.snapshot.cycle
     wait_until(lambda: loop.snapshot.cycle > c0 + 10, WAIT, 'snapshots after the errors')
+
+
+def test_an_unknown_method_without_reply_reaches_on_refused(loop):
+    refused: list[str] = []
+    got = threading.Event()
+    loop.on_refused = lambda reason: (refused.append(reason), got.set())
+    loop.call('no_such_method', reply=False)
+    assert got.wait(WAIT)
+    assert 'no controller method' in refused[0]
+
+
+def test_sigterm_stops_the_loop_process_in_order():
+    lp = LoopProcess(spec())
+    lp.start()
+    gone: list[str] = []
+    lp.on_gone = gone.append
+    os.kill(lp.pid, signal.SIGTERM)
+    os.kill(lp.pid, signal.SIGTERM)  # a second one (a cgroup kill plus the parent-death signal)
+    wait_until(lambda: gone, WAIT, 'the node to notice')
+    assert lp._proc.returncode == 0  # serve() returned after loop.stop(), not cut short by the signal
+    lp.stop()
+
+
+def test_a_long_trajectory_is_taken_without_stalling_the_loop(loop):
+    from pa10_driver.controller import prepare_trajectory
+
+    n = 20000
+    times = np.linspace(0.01, 200.0, n)
+    pts = MODEL.ready_pose[None, :] + 0.1 * np.sin(np.linspace(0, 20, n))[:, None]
+    tr = prepare_trajectory(np.arange(7), times, pts, None, MODEL.q_min, MODEL.q_max,
+                            np.asarray(MODEL.velocity_limits), 0.05)
+    loop.call('request_mode', int(Mode.TRAJECTORY))
+    loop.call('command_prepared_trajectory', tr)
+    status = loop.status()
+    assert status.controller.trajectory_active and status.controller.counters.commands_accepted == 1

@@ -172,3 +172,93 @@ def test_duration_histogram_quantiles_match_numpy_to_one_bin():
         assert h.quantile(q) - HISTOGRAM_BIN <= exact <= h.quantile(q)
     assert h.quantile(1.0) == d.max()  # beyond the range: the exact maximum
     assert DurationHistogram().quantile(0.5) == 0.0
+
+
+def test_a_controller_exception_brakes_and_latches_a_fault():
+    class Broken(Controller):
+        fail = False
+
+        def compute(self, state, now, dt):
+            if self.fail:
+                raise ZeroDivisionError('bug')
+            return super().compute(state, now, dt)
+
+    ctrl = Broken(MODEL, ControllerConfig(cycle_period=DT), enabled=True)
+    loop = ServoLoop(SimBackend(MODEL, MODEL.ready_pose), ctrl, DT)
+    loop.open_for_test()
+    for _ in range(5):
+        snap = loop.step(DT)
+    assert not snap.command.brake_on.any()
+    ctrl.fail = True
+    snap = loop.step(DT)
+    assert snap.command.brake_on.all() and 'ZeroDivisionError' in loop.error
+    assert ctrl.fault_latched and 'bug' in ctrl.fault_message and ctrl.brakes_engaged
+
+
+def test_a_loop_thread_that_ends_by_itself_brakes_closes_and_says_why():
+    class Failing(MockBackend):
+        calls = 0
+        closed = False
+        last = None
+
+        def exchange(self, command, dt):
+            self.calls += 1
+            self.last = command
+            if self.calls == 20:
+                raise KeyboardInterrupt  # not an Exception: it ends the loop thread
+            return super().exchange(command, dt)
+
+        def close(self):
+            self.closed = True
+
+    backend = Failing(MODEL.ready_pose)
+    loop = ServoLoop(backend, Controller(MODEL, ControllerConfig(cycle_period=DT), enabled=True), DT)
+    loop.start()
+    assert loop.ended.wait(10.0)
+    status = loop.status()
+    assert backend.closed and backend.last.brake_on.all()
+    assert status.controller.fault_latched and 'KeyboardInterrupt' in status.controller.fault_message
+    assert not status.controller.enabled and not loop.running
+    loop.stop()
+
+
+def test_vectorised_waypoint_velocities_match_the_definition():
+    from pa10_driver.trajectory import waypoint_velocities
+
+    rng = np.random.default_rng(4)
+    times = np.cumsum(rng.uniform(0.0, 0.2, 40))
+    times[7] = times[6]  # a zero-length interval
+    pos = np.cumsum(rng.normal(0.0, 0.05, (40, 7)), axis=0)
+    v_max = np.full(7, 0.4)
+    want = np.zeros_like(pos)
+    for k in range(1, len(times) - 1):  # central difference; zero where the path turns back
+        dt = times[k + 1] - times[k - 1]
+        if dt > 0:
+            vk = (pos[k + 1] - pos[k - 1]) / dt
+            vk[(pos[k] - pos[k - 1]) * (pos[k + 1] - pos[k]) <= 0] = 0.0
+            want[k] = vk
+    np.testing.assert_allclose(waypoint_velocities(times, pos, v_max), np.clip(want, -v_max, v_max), atol=0)
+
+
+def test_a_prepared_trajectory_is_the_same_command():
+    from pa10_driver.controller import prepare_trajectory
+
+    times = np.linspace(0.2, 2.0, 10)
+    pts = MODEL.ready_pose[[1, 3]] + np.linspace(0.0, 0.3, 10)[:, None]
+    results = []
+    for prepared in (False, True):
+        loop, ctrl = sim_loop()
+        run(loop, 2)
+        ctrl.request_mode(Mode.TRAJECTORY)
+        run(loop, 1)
+        if prepared:
+            tr = prepare_trajectory(np.array([1, 3]), times, pts, None, ctrl.q_min, ctrl.q_max, ctrl.v_max,
+                                    ctrl.config.limit_margin)
+            ctrl.command_prepared_trajectory(tr)
+        else:
+            ctrl.command_trajectory(np.array([1, 3]), times, pts, None)
+        for _ in range(200):
+            snap = loop.step(DT)
+        results.append(snap.state.position)
+    np.testing.assert_array_equal(results[0], results[1])
+    assert abs(results[0][1] - MODEL.ready_pose[1]) > 0.01  # it moved

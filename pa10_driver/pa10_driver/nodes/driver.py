@@ -34,7 +34,7 @@ from trajectory_msgs.msg import JointTrajectory
 from pa10_driver.arcnet.params import ARCNET_PARAMS
 from pa10_driver.backend import BackendError
 from pa10_driver.backends import BACKEND_NAMES
-from pa10_driver.controller import CommandRefused, ControllerConfig, Mode
+from pa10_driver.controller import CommandRefused, ControllerConfig, Mode, prepare_trajectory
 from pa10_driver.loop_process import LoopProcess, LoopSpec, build_loop
 from pa10_driver.servo_loop import LoopStatus
 from pa10_kinematics import available_presets, load_model
@@ -106,6 +106,9 @@ class DriverNode(Node):
         self.cfg = values(self, SCHEMA)
         self.model = load_model(self.cfg['model_preset'])
         self.joint_names = tuple(self.model.joint_names)
+        self._q_min = np.asarray(self.model.q_min, dtype=float)
+        self._q_max = np.asarray(self.model.q_max, dtype=float)
+        self._v_max = np.asarray(self.model.velocity_limits, dtype=float)
         n = len(self.joint_names)
         if len(self.cfg['initial_positions']) != n:
             raise BackendError(f'initial_positions: expected {n} values, got {len(self.cfg["initial_positions"])}')
@@ -260,7 +263,15 @@ class DriverNode(Node):
         except Exception as exc:  # noqa: BLE001 - a client's message must never end the node
             self._reject(f'trajectory: {type(exc).__name__}: {exc}')
             return
-        self._store('command_trajectory', idx, times, pos, vel)
+        # validated, clamped and with its waypoint velocities here, in the node's process: the loop
+        # only swaps the arrays in (a long trajectory never holds the loop lock)
+        try:
+            prepared = prepare_trajectory(idx, times, pos, vel, self._q_min, self._q_max, self._v_max,
+                                          self.cfg['limit_margin'])
+        except CommandRefused as exc:
+            self._reject(str(exc))
+            return
+        self._store('command_prepared_trajectory', prepared)
 
     # ------------------------------------------------------------------------------- services
     def _srv_set_mode(self, request: SetMode.Request, response: SetMode.Response) -> SetMode.Response:
