@@ -11,7 +11,9 @@
    * parts: ``servo_kinematics`` (pose, J, ψ, J_ψ in one pass) vs ``frames()``; ``dls_velocity``.
 2. Through DDS (``--no-ros`` skips it), the ``servo`` executable with the simulated driver: the
    latency from a twist's header stamp to the arrival of the first ``command/velocity`` it causes
-   (the servo idle before each twist), ``--rounds`` rounds per mode; and the servo loop's period
+   (the servo idle before each twist), and the part of it up to that command's stamp (the start of
+   the servo cycle that answers; the rest is the cycle, the publish and the hop back),
+   ``--rounds`` rounds per mode; and the servo loop's period
    and compute statistics as the node logs them.
 
 Timing on a shared machine is pessimistic. Prints a table; exits 0.
@@ -87,7 +89,8 @@ def compute_bench(cycles: int) -> list[tuple[str, float, float]]:
     return rows
 
 
-def latency_bench(rounds: int, mode: str) -> tuple[list[float], str]:
+def latency_bench(rounds: int, mode: str) -> tuple[list[float], list[float], str]:
+    """Twist stamp -> first command arrival, and the part up to the command's stamp (its cycle's start)."""
     from geometry_msgs.msg import TwistStamped
     from sensor_msgs.msg import JointState
 
@@ -96,7 +99,7 @@ def latency_bench(rounds: int, mode: str) -> tuple[list[float], str]:
     from pa10_msgs_py.msg import ServoStatus
     from pa10_msgs_py.testing import RosHarness
 
-    lat = []
+    lat, to_cycle = [], []
     with RosHarness() as ros:
         ros.run('pa10_driver', 'driver')
         servo = ros.run('pa10_kinematics', 'servo', parameters={'mode': mode})
@@ -129,10 +132,11 @@ def latency_bench(rounds: int, mode: str) -> tuple[list[float], str]:
             arrival = cmds.receive_times[0]
             arrival_ns = clock.now().nanoseconds - int((time.monotonic() - arrival) * 1e9)
             lat.append((arrival_ns - first_ns) * 1e-9)
+            to_cycle.append((time_to_ns(cmds.snapshot()[0].header.stamp) - first_ns) * 1e-9)
         log = servo.output()
     servo_log = log
     stat_lines = re.findall(r'loop: .*', servo_log)
-    return lat, (stat_lines[-1] if stat_lines else 'no loop statistics logged (run shorter than 10 s)')
+    return lat, to_cycle, (stat_lines[-1] if stat_lines else 'no loop statistics logged (run shorter than 10 s)')
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -147,10 +151,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f'  {name:58s} {med:12.1f} {p99:10.1f}')
     if not args.no_ros:
         for mode in ('normal', 'thesis'):
-            lat, loop = latency_bench(args.rounds, mode)
-            a = np.asarray(lat) * 1e3
+            lat, to_cycle, loop = latency_bench(args.rounds, mode)
+            a, c = np.asarray(lat) * 1e3, np.asarray(to_cycle) * 1e3
             print(f'twist stamp -> command/velocity arrival, servo {mode} mode ({len(a)} rounds): median '
-                  f'{np.median(a):.2f} ms, p90 {np.percentile(a, 90):.2f} ms, max {a.max():.2f} ms')
+                  f'{np.median(a):.2f} ms, p90 {np.percentile(a, 90):.2f} ms, max {a.max():.2f} ms; of it '
+                  f'twist stamp -> start of the cycle that answers: median {np.median(c):.2f} ms')
             print(f'  servo {loop}')
     return 0
 

@@ -26,6 +26,13 @@ from pa10_msgs_py.params import Param, markdown_table
 #: How often the spin loop looks at the stop flag [s].
 STOP_POLL_PERIOD = 0.1
 
+#: Interpreter-lock switch interval of every suite node process [s]. Each node has a thread beside
+#: the executor that must run on time (the servo and computed-torque loops, the driver's snapshot
+#: publisher); with Python's default (5 ms) a thread that wakes waits up to 5 ms for the lock while
+#: the executor runs Python: measured in the servo node, loop period p99 20 ms, twist-to-command
+#: latency median 11.5 ms.
+GIL_SWITCH_INTERVAL = 0.0005
+
 
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
              executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
@@ -49,6 +56,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         print(markdown_table(schema))
         return 0
     stop = threading.Event()
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     node: Node | None = None

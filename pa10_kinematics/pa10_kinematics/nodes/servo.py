@@ -18,10 +18,10 @@ Interfaces (names and QoS from :mod:`pa10_msgs_py.names`, relative to the node's
 
 Callbacks only convert, validate and store (style.md item 3); the servo core
 (:class:`pa10_kinematics.servo.Servo`) runs in a dedicated loop thread at ``rate`` with absolute
-deadlines. With ``cycle_on_command`` the first motion command after idle (nothing published)
-wakes the loop: its cycle runs on arrival (at least half a period after the previous one) and the
-schedule restarts from it, so a motion starts without waiting for the next tick; while moving, the
-cycles keep the fixed schedule (a regular command stream to the driver).
+deadlines. With ``cycle_on_command`` the first motion command after idle (nothing published) runs
+its cycle at once, in the subscription callback (at least half a period after the previous cycle),
+and the schedule restarts from it, so a motion starts without waiting for the next tick or for the
+loop thread; while moving, the cycles keep the fixed schedule (a regular stream to the driver).
 Invalid commands (NaN, unknown frame or joint) are refused, counted and logged; the
 status then reports ``INVALID_COMMAND`` for ``invalid_status_hold`` seconds.
 """
@@ -35,7 +35,6 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
-from rclpy.executors import MultiThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -179,8 +178,20 @@ class ServoNode(Node):
         self.periods: list[float] = []
         self.computes: list[float] = []
         self._stop = threading.Event()
-        self._wake = threading.Event()  # a new command arrived (cycle_on_command)
         self._cycle_on_command = bool(cfg['cycle_on_command'])
+        # Loop state, shared by the loop thread and the on-command cycle (under _cycle_lock).
+        self._cycle_lock = threading.Lock()
+        self._next_t = self._last_t = self._last_stats = time.monotonic()
+        self._last_status = -math.inf
+        self._last_code = None
+        self._publish_tail = 0
+        self._idle = True
+        self._rerun = False
+        # Commands stored so far, and as many as the last cycle saw: an idle servo with nothing new
+        # cycles only at status_rate (its cycles otherwise hold the interpreter lock for nothing).
+        self._command_seq = 0
+        self._seen_seq = 0
+        self._last_idle_cycle = -math.inf
         self._thread = threading.Thread(target=self._loop, name='servo-loop', daemon=True)
         self._thread.start()
         self.get_logger().info(f'servo running at {cfg["rate"]:.0f} Hz, mode {cfg["mode"]}')
@@ -218,8 +229,9 @@ class ServoNode(Node):
             prev = self._command
             cmd.arm_angle_rate, cmd.arm_angle_rate_stamp = prev.arm_angle_rate, prev.arm_angle_rate_stamp
             self._command = cmd
+            self._command_seq += 1
         if self._cycle_on_command:
-            self._wake.set()
+            self._cycle_now()
 
     def _on_twist(self, msg: TwistStamped) -> None:
         frame = msg.header.frame_id or names.BASE_FRAME
@@ -262,6 +274,7 @@ class ServoNode(Node):
         with self._lock:
             self._command.arm_angle_rate = float(msg.data)
             self._command.arm_angle_rate_stamp = now
+            self._command_seq += 1
 
     def _on_joint_states(self, msg: JointState) -> None:
         try:
@@ -285,45 +298,73 @@ class ServoNode(Node):
 
     # ------------------------------------------------------------------ the loop
     def _loop(self) -> None:
-        period = self._period
-        next_t = time.monotonic()
-        last_t = next_t
-        last_status = -math.inf
-        last_code = None
-        last_stats = next_t
-        publish_tail = 0
+        """Cycles on the absolute-deadline schedule (:attr:`_next_t`), which an on-command cycle moves."""
+        with self._cycle_lock:
+            self._next_t = self._last_t = self._last_stats = time.monotonic()
         while not self._stop.is_set():
-            next_t += period
-            delay = next_t - time.monotonic()
+            with self._cycle_lock:
+                deadline = self._next_t
+            delay = deadline - time.monotonic()
             if delay > 0:
-                if self._cycle_on_command and publish_tail == 0:
-                    # idle: the deadline, or a command's arrival (stop also sets _wake)
-                    if self._wake.wait(delay):
-                        early = last_t + 0.5 * period - time.monotonic()
-                        if early > 0:
-                            self._stop.wait(early)  # at most one extra cycle per half period
-                        next_t = time.monotonic()  # restart the schedule from this cycle
-                else:
-                    self._stop.wait(delay)  # absolute deadline; the event makes shutdown immediate
-            elif delay < -5 * period:
-                next_t = time.monotonic()  # far behind: do not try to catch up with a burst
-            if self._stop.is_set():
-                break
-            self._wake.clear()  # what arrived so far is this cycle's
-            t0 = time.monotonic()
-            # The measured cycle (the driver applies each command until the next one arrives),
-            # bounded: beyond the driver's own command timeout the arm has stopped anyway.
-            dt = min(max(t0 - last_t, 0.25 * period), MAX_CYCLE)
-            self.periods.append(t0 - last_t)
-            last_t = t0
-            try:
-                code, publish_tail, last_status, last_code = self._cycle(dt, publish_tail, last_status, last_code)
-            except Exception as exc:  # noqa: BLE001 - the loop must survive anything a cycle raises
-                self.get_logger().error(f'servo cycle failed: {exc!r}', throttle_duration_sec=1.0)
-            self.computes.append(time.monotonic() - t0)
-            if t0 - last_stats >= STATS_INTERVAL:
-                last_stats = t0
-                self._log_stats()
+                self._stop.wait(delay)  # then look again: an on-command cycle may have moved the deadline
+                continue
+            with self._cycle_lock:
+                if self._next_t != deadline or self._stop.is_set():
+                    continue
+                now = time.monotonic()
+                # far behind (a stall): restart the schedule instead of a catch-up burst
+                self._next_t = now + self._period if now - deadline > 5 * self._period else deadline + self._period
+                if (self._idle and self._command_seq == self._seen_seq and not self._params_dirty
+                        and self._pause_request is None and now - self._last_idle_cycle < self._status_period):
+                    continue  # idle, nothing new: the next idle cycle at the status rate
+                self._run_cycle(now)
+
+    def _cycle_now(self) -> None:
+        """The first motion command after idle: its cycle runs now, in the caller's (executor) thread.
+
+        Skipped when the loop is moving or cycled less than half a period ago; when the loop is
+        mid-cycle, it runs the next cycle right after. The schedule restarts one period after this cycle.
+        """
+        if not self._idle:
+            return
+        if not self._cycle_lock.acquire(blocking=False):
+            self._rerun = True  # mid-cycle (it may have read the command too late): another one right after
+            return
+        try:
+            now = time.monotonic()
+            if not self._stop.is_set() and now - self._last_t >= 0.5 * self._period:
+                self._next_t = now + self._period
+                self._run_cycle(now)
+        finally:
+            self._cycle_lock.release()
+
+    def _run_cycle(self, t0: float) -> None:
+        """One servo cycle at ``t0`` (the caller holds :attr:`_cycle_lock`)."""
+        # The measured cycle (the driver applies each command until the next one arrives),
+        # bounded: beyond the driver's own command timeout the arm has stopped anyway. After idle
+        # (nothing commanded, cycles at the status rate) the nominal one: nothing moved meanwhile.
+        was_idle = self._idle
+        dt = self._period if was_idle else min(max(t0 - self._last_t, 0.25 * self._period), MAX_CYCLE)
+        if not was_idle:
+            self.periods.append(t0 - self._last_t)  # the loop's period while it commands motion
+        else:
+            self._last_idle_cycle = t0
+        self._last_t = t0
+        self._seen_seq = self._command_seq
+        try:
+            _code, self._publish_tail, self._last_status, self._last_code = self._cycle(
+                dt, self._publish_tail, self._last_status, self._last_code)
+        except Exception as exc:  # noqa: BLE001 - the loop must survive anything a cycle raises
+            self.get_logger().error(f'servo cycle failed: {exc!r}', throttle_duration_sec=1.0)
+        self._idle = self._publish_tail == 0
+        if self._rerun:
+            self._rerun = False
+            if self._idle:
+                self._next_t = time.monotonic()  # a command arrived mid-cycle while idle: its cycle now
+        self.computes.append(time.monotonic() - t0)
+        if t0 - self._last_stats >= STATS_INTERVAL:
+            self._last_stats = t0
+            self._log_stats()
 
     def _log_stats(self) -> None:
         per = np.array(self.periods[1:]) * 1e3
@@ -405,7 +446,6 @@ class ServoNode(Node):
     def destroy_node(self) -> None:
         """Stop the loop thread, then destroy the node."""
         self._stop.set()
-        self._wake.set()
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
         super().destroy_node()
@@ -413,7 +453,7 @@ class ServoNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the servo node until SIGINT (style.md item 4)."""
-    return run_node(ServoNode, args, lambda: MultiThreadedExecutor(num_threads=2), schema=SCHEMA)
+    return run_node(ServoNode, args, schema=SCHEMA)
 
 
 if __name__ == '__main__':
