@@ -37,6 +37,20 @@ import numpy as np
 CYCLE = 0.002  # [s] the PA10 controller cycle
 
 
+def steal_seconds() -> float:
+    """CPU time the hypervisor took from this virtual machine so far [s] (``steal`` in /proc/stat; 0 elsewhere).
+
+    A loop thread under SCHED_FIFO can still lose its CPU to the host: the benchmark reports the
+    steal during each run beside its missed cycles.
+    """
+    try:
+        with open('/proc/stat', encoding='ascii') as f:
+            fields = f.readline().split()
+        return int(fields[8]) / os.sysconf('SC_CLK_TCK')
+    except (OSError, IndexError, ValueError):
+        return 0.0
+
+
 def bare_loop(seconds: float, freeze_gc: bool, priority: int = 0) -> dict:
     """Run ServoLoop + SimBackend in this process for ``seconds``; return its statistics."""
     from pa10_driver.controller import Controller, ControllerConfig
@@ -48,14 +62,16 @@ def bare_loop(seconds: float, freeze_gc: bool, priority: int = 0) -> dict:
     loop = ServoLoop(SimBackend(model, integration_dt=0.001), Controller(model, ControllerConfig(), enabled=True),
                      CYCLE, freeze_gc=freeze_gc)
     loop.realtime_priority = priority
+    st0 = steal_seconds()
     loop.start()
     time.sleep(seconds)  # a benchmark runs for a duration by definition
     s = loop.stats()
     loop.stop()
+    steal = steal_seconds() - st0
     return {'cycles': s.cycles, 'period_median_ms': s.period_median * 1e3, 'period_p99_ms': s.period_p99 * 1e3,
             'period_max_ms': s.period_max * 1e3, 'missed_cycles': s.missed_cycles,
             'late_cycles': s.late_cycles, 'max_consecutive_missed': s.max_consecutive_missed,
-            'compute_mean_ms': s.compute_mean * 1e3}
+            'compute_mean_ms': s.compute_mean * 1e3, 'steal_ms': steal * 1e3}
 
 
 def driver_process(seconds: float, priority: int = 0, loop_process: bool = True) -> tuple[dict, dict]:
@@ -94,15 +110,18 @@ def driver_process(seconds: float, priority: int = 0, loop_process: bool = True)
             lat.clear()
         c0 = states.last.cycles
         t0 = time.monotonic()
+        st0 = steal_seconds()
         time.sleep(seconds)
         elapsed = time.monotonic() - t0
+        steal = steal_seconds() - st0
         with lock:
             got = np.array(lat)
         s = states.wait_for_message(lambda m: m.cycles > c0, 30.0)
         loop = {'cycles': s.cycles, 'cycles_per_s': (s.cycles - c0) / elapsed, 'period_mean_ms': s.period_mean * 1e3,
                 'period_p99_ms': s.period_p99 * 1e3, 'period_max_ms': s.period_max * 1e3,
                 'missed_cycles': s.missed_cycles, 'max_consecutive_missed': s.max_consecutive_missed,
-                'compute_mean_ms': s.compute_mean * 1e3, 'commands_accepted': s.commands_accepted,
+                'compute_mean_ms': s.compute_mean * 1e3, 'steal_ms': steal * 1e3,
+                'commands_accepted': s.commands_accepted,
                 'command_timeouts': s.command_timeouts}
     latency = {'messages': int(got.size), 'rate_hz': got.size / elapsed,
                'median_ms': float(np.median(got) * 1e3) if got.size else float('nan'),
@@ -127,21 +146,25 @@ def main(argv: list[str] | None = None) -> int:
     runs = {where: driver_process(args.seconds, p, in_process) for where, (p, in_process) in variants.items()}
     bare = {f'gc_freeze={fz}': bare_loop(args.bare_seconds, fz, args.realtime_priority) for fz in (True, False)}
     print(f'\nservo loop, 2 ms, sim backend, driver executable ({args.seconds:.0f} s each, VELOCITY stream):')
-    print('  loop in                        cycles/s  mean ms  p99 ms   max ms  missed  longest run  compute ms')
+    print('  loop in                        cycles/s  mean ms  p99 ms   max ms  missed  longest run  compute ms'
+          '  steal ms')
     for where, (loop, _) in runs.items():
         print(f'  {where:<29} {loop["cycles_per_s"]:8.1f} {loop["period_mean_ms"]:8.3f} {loop["period_p99_ms"]:7.3f} '
               f'{loop["period_max_ms"]:8.2f} {loop["missed_cycles"]:7d} {loop["max_consecutive_missed"]:12d} '
-              f'{loop["compute_mean_ms"]:11.3f}')
+              f'{loop["compute_mean_ms"]:11.3f} {loop["steal_ms"]:9.0f}')
     print('joint_states to another process:')
     for where, (_, lat) in runs.items():
         print(f'  loop in {where:<29} {lat["messages"]} messages, {lat["rate_hz"]:.1f} Hz, latency '
               f'median {lat["median_ms"]:.3f} ms  p99 {lat["p99_ms"]:.3f} ms  max {lat["max_ms"]:.2f} ms')
     print(f'\npeer: the bare loop without ROS ({args.bare_seconds:.0f} s each, HOLD, brakes released, '
           f'SCHED_FIFO {prio}):')
-    print('  variant            median ms  p99 ms   max ms   missed  longest run  compute ms')
+    print('  variant            median ms  p99 ms   max ms   missed  longest run  compute ms  steal ms')
     for k, b in bare.items():
         print(f'  {k:<18} {b["period_median_ms"]:9.3f} {b["period_p99_ms"]:7.3f} {b["period_max_ms"]:8.2f} '
-              f'{b["missed_cycles"]:8d} {b["max_consecutive_missed"]:12d} {b["compute_mean_ms"]:11.3f}')
+              f'{b["missed_cycles"]:8d} {b["max_consecutive_missed"]:12d} {b["compute_mean_ms"]:11.3f} '
+              f'{b["steal_ms"]:9.0f}')
+    print('steal: CPU time the hypervisor took from this machine during the run (/proc/stat); a stall it causes '
+          'reaches a SCHED_FIFO thread too')
     out = {'load_average': load, 'realtime_priority': args.realtime_priority,
            'driver_loop': {k: v[0] for k, v in runs.items()},
            'joint_states_latency': {k: v[1] for k, v in runs.items()}, 'bare_loop': bare,

@@ -37,7 +37,9 @@ def test_tracks_in_lockstep_with_simulated_time():
     traj = point_to_point(q0, q0 + np.array([0.25, -0.2, 0.3, 0.3, 0.5, -0.4, 0.6]), 500.0, model)
     with RosHarness() as ros:
         status = ros.collect(names.COMPUTED_TORQUE_STATUS, DiagnosticStatus, keep=3)
-        ros.run('pa10_dynamics', 'computed_torque', parameters={'state_timeout': 5.0, 'request_driver_hold': False})
+        # the lock-step arm applies each torque at its state's time: no delay to predict over
+        ros.run('pa10_dynamics', 'computed_torque', parameters={'state_timeout': 5.0, 'request_driver_hold': False,
+                                                                'prediction_horizon': 0.0})
         arm = ros.add_node(LockstepArm(model, q0, **ros.node_kwargs()))
         ros.wait_for_subscribers(arm.pub, 1, 30.0)
         arm.start()

@@ -365,11 +365,18 @@ class ComputedTorqueController:
             reference by more than this [rad] (or velocity by this [rad/s]) is blended in.
         inertia_pose: ``(7,)`` pose whose mass-matrix diagonal maps gains to torque gains in the
             PD laws [rad] (default the model's ready pose).
+        prediction_horizon: Delay from the measurement to the torque acting on the arm [s] (the
+            DDS round trip, the wait for the driver's next cycle, half a cycle of application). The
+            feedback laws then use the state predicted that far ahead (``q + q̇ h + q̈_d h²/2``,
+            ``q̇ + q̈_d h``, with the reference acceleration as the arm's) against the reference at
+            ``t + h``. 0 (default): no prediction, right for a plant that applies each torque at
+            the state's own time (the lock-step simulation).
     """
 
     def __init__(self, dyn: Dynamics, law: ControlLaw | str = ControlLaw.COMPUTED_TORQUE,
                  gains: Gains | None = None, effort_limits: object = None, state_timeout: float = 0.1,
-                 blend_time: float = 0.2, blend_tolerance: float = 1e-3, inertia_pose: object = None) -> None:
+                 blend_time: float = 0.2, blend_tolerance: float = 1e-3, inertia_pose: object = None,
+                 prediction_horizon: float = 0.0) -> None:
         self.dyn = dyn
         self.law = ControlLaw(law)
         self.gains = gains or Gains.from_natural_frequency(30.0, 1.0)
@@ -383,6 +390,9 @@ class ComputedTorqueController:
         self._limits_list = self.effort_limits.tolist()
         self.blend_time = float(blend_time)
         self.blend_tolerance = float(blend_tolerance)
+        if not (math.isfinite(prediction_horizon) and prediction_horizon >= 0):
+            raise InputError(f'prediction_horizon must be >= 0 [s], got {prediction_horizon!r}')
+        self.prediction_horizon = float(prediction_horizon)
         pose = dyn.model.ready_pose if inertia_pose is None else check_vector(inertia_pose, 'inertia_pose')
         self.inertia_diag = np.diag(dyn.mass_matrix(pose)).copy()
         self.counters = Counters()
@@ -505,6 +515,7 @@ class ComputedTorqueController:
         if self._reference is None:
             self._reference = Reference.hold(q, start=t)
         ref = self._reference.sample(t)
+        error = ref[0] - q  # the measured tracking error (reported), before any prediction
         g = self.gains
         if self._fault is not None:
             status = self._fault
@@ -512,6 +523,11 @@ class ComputedTorqueController:
         else:
             qd = self._qd
             status = Status.HOLDING if self._reference.finished(t) else Status.TRACKING
+            h = self.prediction_horizon
+            if h > 0.0 and self.law is not ControlLaw.GRAVITY:
+                a = ref[2]  # the arm's acceleration, as commanded
+                q, qd = q + h * qd + (0.5 * h * h) * a, qd + h * a
+                ref = self._reference.sample(t + h)
             if self.law is ControlLaw.COMPUTED_TORQUE:
                 tau = computed_torque(self.dyn, q, qd, ref[0], ref[1], ref[2], g)
             elif self.law is ControlLaw.PD_GRAVITY:
@@ -540,7 +556,7 @@ class ComputedTorqueController:
         c.saturated_cycles += sat
         self.status = status
         entered, self._fault_pending = self._fault_pending, False
-        return ControlOutput(tl, status, sat, ref[0] - q, entered)
+        return ControlOutput(tl, status, sat, error, entered)
 
 
 # --- loop statistics ---------------------------------------------------------------------------------

@@ -207,3 +207,28 @@ def test_loop_stats():
     assert s.missed == 3 and s.max_consecutive_missed == 3
     assert s.period_summary()['median'] == pytest.approx(0.002)
     assert s.compute_summary()['max'] == pytest.approx(1e-5)
+
+
+def test_prediction_horizon_uses_the_state_ahead_against_the_reference_ahead():
+    # a reference with constant acceleration: on it, the predicted state is the reference at t + h,
+    # so the computed torque is the inverse dynamics there (no feedback term)
+    h, a = 0.004, np.full(7, 0.5)
+    t = np.linspace(0.0, 2.0, 401)
+    q = Q0 + 0.5 * a * t[:, None] ** 2
+    qd = a * t[:, None]
+    ref = Reference(t, q, qd, np.tile(a, (t.size, 1)), start=0.0)
+    ctl = ComputedTorqueController(DYN, prediction_horizon=h, blend_time=0.0)  # switch at once
+    t_meas = 1.0
+    state = ref.sample(t_meas)
+    ctl.update_state(state[0], state[1], t_meas, 0.0)
+    assert ctl.set_reference(ref, t_meas) == 'direct'
+    out = ctl.step(0.0)
+    ahead = ref.sample(t_meas + h)
+    np.testing.assert_allclose(out.tau, DYN.inverse_dynamics(ahead[0], ahead[1], ahead[2]), atol=1e-6)
+    np.testing.assert_allclose(out.error, 0.0, atol=1e-12)  # the reported error is the measured one
+    without = ComputedTorqueController(DYN, blend_time=0.0)
+    without.update_state(state[0], state[1], t_meas, 0.0)
+    without.set_reference(ref, t_meas)
+    assert np.abs(np.asarray(without.step(0.0).tau) - np.asarray(out.tau)).max() > 1e-4  # it changes the torque
+    with pytest.raises(ValueError, match='prediction_horizon'):
+        ComputedTorqueController(DYN, prediction_horizon=-1.0)

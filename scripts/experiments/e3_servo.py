@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import gc
 import json
 import math
 import os
@@ -192,8 +193,15 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
                     stop.wait(d)
 
         th = threading.Thread(target=publish, daemon=True)
-        th.start()
-        th.join(DURATION + settle + 30.0)
+        # This process is the servo's client: a full garbage collection over the thousands of
+        # collected joint_states (tens of ms) would stall the twist stream past the servo's 0.1 s
+        # timeout and make the servo halt, measuring the client instead of the servo.
+        gc.disable()
+        try:
+            th.start()
+            th.join(DURATION + settle + 30.0)
+        finally:
+            gc.enable()
         stop.set()
         msgs = js.snapshot()
         t_end = t_start + DURATION

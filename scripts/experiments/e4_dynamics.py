@@ -55,9 +55,11 @@ LABELS = ['S1', 'S2', 'S3', 'E1', 'E2', 'W1', 'W2']
 MASS_FACTORS = (1.0, 1.1, 1.2)
 #: Controller gains of the tracking runs (the node's defaults): ω = 30 rad/s, ζ = 1.
 OMEGA, ZETA = 30.0, 1.0
-#: Feedback bandwidth of the real-time runs on the driver: tolerates ~30 ms of loop delay (ω = 30: ~20 ms),
-#: which a loaded shared machine adds.
-OMEGA_REALTIME = 20.0
+#: Feedback bandwidth of the real-time runs on the driver: the node's default.
+OMEGA_REALTIME = OMEGA
+#: The node's prediction_horizon in the real-time runs [s] (its default): measurement → torque on the
+#: arm over DDS (about 2 ms of round trip, the wait for the driver's next cycle, half a cycle of application).
+PREDICTION_REALTIME = 0.004
 
 
 def torques_and_checks(rate: float) -> dict:
@@ -179,7 +181,8 @@ def tracking_lockstep(rate: float, settle: float = 0.5) -> dict:
                 status = ros.collect(names.COMPUTED_TORQUE_STATUS, DiagnosticStatus, keep=3)
                 ros.run('pa10_dynamics', 'computed_torque', parameters={
                     'mass_factor': f, 'natural_frequency': [OMEGA] * 7, 'damping_ratio': [ZETA] * 7,
-                    'state_timeout': 10.0, 'request_driver_hold': False})
+                    'state_timeout': 10.0, 'request_driver_hold': False,
+                    'prediction_horizon': 0.0})  # the lock-step arm applies each torque at the state's time
                 arm = ros.add_node(LockstepArm(model, np.array(q0), **ros.node_kwargs()))
                 ros.wait_for_subscribers(arm.pub, 1, 30.0)
                 arm.start()
@@ -206,7 +209,8 @@ def tracking_lockstep(rate: float, settle: float = 0.5) -> dict:
     return out
 
 
-def tracking_driver(rate: float, settle: float = 0.5) -> dict:
+def tracking_driver(rate: float, settle: float = 0.5, omega: float = OMEGA_REALTIME,
+                    prediction: float = PREDICTION_REALTIME) -> dict:
     """Track the ``home`` E4 profile in real time: driver (sim) + computed_torque node as processes."""
     from diagnostic_msgs.msg import DiagnosticStatus
     from sensor_msgs.msg import JointState
@@ -231,7 +235,8 @@ def tracking_driver(rate: float, settle: float = 0.5) -> dict:
             ros.run('pa10_driver', 'driver', parameters={'initial_positions': q0.tolist()},
                     expect_failure=True)  # its exit code at teardown is not part of E4
             ros.run('pa10_dynamics', 'computed_torque', parameters={
-                'mass_factor': f, 'natural_frequency': [OMEGA_REALTIME] * 7, 'damping_ratio': [ZETA] * 7})
+                'mass_factor': f, 'natural_frequency': [omega] * 7, 'damping_ratio': [ZETA] * 7,
+                'prediction_horizon': prediction})
             js.wait_for_count(20, 30.0)
             ros.wait_for_publishers(names.COMMAND_EFFORT, 1, 30.0)
             res = ros.call(ros.client(SetMode, names.SET_MODE), SetMode.Request(mode=SetMode.Request.EFFORT), 20.0)
@@ -355,6 +360,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--rate', type=float, default=500.0, help='trajectory sampling and control rate [Hz]')
     ap.add_argument('--swing', type=float, default=5.0, help='passive swing duration [s]')
     ap.add_argument('--no-ros', action='store_true', help='skip the tracking through the driver and the node')
+    ap.add_argument('--omega-realtime', type=float, default=OMEGA_REALTIME,
+                    help='feedback bandwidth of the real-time runs on the driver [rad/s]')
+    ap.add_argument('--prediction', type=float, default=PREDICTION_REALTIME,
+                    help='the node\'s prediction_horizon in the real-time runs [s]')
     args = ap.parse_args(argv)
     os.makedirs(OUT, exist_ok=True)
     os.makedirs(FIG, exist_ok=True)
@@ -373,9 +382,9 @@ def main(argv: list[str] | None = None) -> int:
         except Exception as exc:  # noqa: BLE001 - report, keep the other results
             lock_note = f'not run: {type(exc).__name__}: {exc}'
         try:
-            drv = tracking_driver(args.rate)
-            drv_note = (f'pa10_driver sim + computed_torque node in real time, ω = {OMEGA_REALTIME:g} rad/s '
-                        '(figures depend on the machine load)')
+            drv = tracking_driver(args.rate, omega=args.omega_realtime, prediction=args.prediction)
+            drv_note = (f'pa10_driver sim + computed_torque node in real time, ω = {args.omega_realtime:g} rad/s, '
+                        f'prediction {args.prediction * 1e3:g} ms (figures depend on the machine load)')
         except Exception as exc:  # noqa: BLE001
             drv_note = f'not run: {type(exc).__name__}: {exc}'
 
@@ -388,7 +397,8 @@ def main(argv: list[str] | None = None) -> int:
                       f'E4: computed_torque node over DDS, lock-step simulated arm, ω = {OMEGA:g} rad/s')
     if drv:
         plot_tracking(drv, os.path.join(FIG, 'e4_tracking_driver.png'),
-                      f'E4 (home): computed_torque node + pa10_driver sim, real time, ω = {OMEGA_REALTIME:g} rad/s')
+                      f'E4 (home): computed_torque node + pa10_driver sim, real time, ω = {args.omega_realtime:g} '
+                      f'rad/s, prediction {args.prediction * 1e3:g} ms')
     with open(os.path.join(OUT, 'e4_torques.csv'), 'w', encoding='utf-8') as f:
         f.write('config,t,' + ','.join(f'tau_thesis_{n}' for n in LABELS) + ','
                 + ','.join(f'tau_pinocchio_{n}' for n in LABELS) + '\n')

@@ -106,6 +106,10 @@ SCHEMA: tuple[Param, ...] = (
           (0.0, 250000.0)),
     Param('kd', [60.0] * N, 'velocity gain per joint (acceleration level; gains_mode per_joint)', '1/s',
           (0.0, 1000.0)),
+    Param('prediction_horizon', 0.004, 'delay from measurement to torque on the arm (DDS round trip, the wait for '
+          'the driver\'s next cycle, half a cycle): the feedback uses the state predicted this far ahead against '
+          'the reference there; 0 for a plant that applies each torque at the state\'s own time (lock-step)', 's',
+          (0.0, 0.05)),
     Param('effort_limit_scale', 1.0, 'fraction of the model torque limits the command is clipped to', '',
           (0.01, 1.0), read_only=True),
     Param('control_rate', 500.0, 'control rate of the thread and timer loops; with loop state, the rate of the '
@@ -224,7 +228,7 @@ class ComputedTorqueNode(Node):
             self.dyn, cfg['law'], gains_from_config(cfg),
             effort_limits=self.model.effort_limits * cfg['effort_limit_scale'],
             state_timeout=cfg['state_timeout'], blend_time=cfg['blend_time'],
-            blend_tolerance=cfg['blend_tolerance'])
+            blend_tolerance=cfg['blend_tolerance'], prediction_horizon=cfg['prediction_horizon'])
         self.period = 1.0 / cfg['control_rate']
         self.stats = LoopStats(self.period)
         self.driver_hold_requests = 0
@@ -325,6 +329,8 @@ class ComputedTorqueNode(Node):
             self.controller.blend_time = float(cfg['blend_time'])
         if 'blend_tolerance' in changed:
             self.controller.blend_tolerance = float(cfg['blend_tolerance'])
+        if 'prediction_horizon' in changed:
+            self.controller.prediction_horizon = float(cfg['prediction_horizon'])
 
     # --- the loop ------------------------------------------------------------------------------
 
