@@ -118,13 +118,20 @@ def test_a_backend_that_cannot_open_is_a_backend_error():
     assert not lp.running
 
 
-def test_a_dead_loop_process_is_a_latched_fault():
+def kill_and_wait(signals: tuple[int, ...]) -> LoopProcess:
+    """Start a loop process, send it ``signals``, return it once the node side has seen it gone."""
     lp = LoopProcess(spec())
     lp.start()
     gone: list[str] = []
     lp.on_gone = gone.append
-    os.kill(lp.pid, signal.SIGKILL)
+    for sig in signals:
+        os.kill(lp.pid, sig)
     wait_until(lambda: gone, WAIT, 'the node to notice')
+    return lp
+
+
+def test_a_dead_loop_process_is_a_latched_fault():
+    lp = kill_and_wait((signal.SIGKILL,))
     status = lp.status()
     assert status.controller.fault_latched and not status.controller.enabled
     assert 'exited' in status.controller.fault_message
@@ -211,13 +218,8 @@ def test_an_unknown_method_without_reply_reaches_on_refused(loop):
 
 
 def test_sigterm_stops_the_loop_process_in_order():
-    lp = LoopProcess(spec())
-    lp.start()
-    gone: list[str] = []
-    lp.on_gone = gone.append
-    os.kill(lp.pid, signal.SIGTERM)
-    os.kill(lp.pid, signal.SIGTERM)  # a second one (a cgroup kill plus the parent-death signal)
-    wait_until(lambda: gone, WAIT, 'the node to notice')
+    # a second SIGTERM (a cgroup kill plus the parent-death signal) must not cut the stop short
+    lp = kill_and_wait((signal.SIGTERM, signal.SIGTERM))
     assert lp._proc.returncode == 0  # serve() returned after loop.stop(), not cut short by the signal
     lp.stop()
 
