@@ -11,25 +11,8 @@ No rclpy (core module). Units: rad, rad/s, rad/s², rad/s³, s. Shapes ``(7,)``.
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from ruckig import InputParameter, OutputParameter, Result, Ruckig
-
-
-@dataclasses.dataclass
-class Waypoint:
-    """One trajectory point.
-
-    Attributes:
-        position: ``(7,)`` [rad].
-        velocity: ``(7,)`` [rad/s] at the point (zeros at the last point).
-        time: Time from the trajectory start [s] (the segment takes at least until then).
-    """
-
-    position: np.ndarray
-    velocity: np.ndarray
-    time: float
 
 
 def waypoint_velocities(times: np.ndarray, positions: np.ndarray, v_max: np.ndarray) -> np.ndarray:
@@ -125,15 +108,6 @@ class ReferenceGenerator:
         v = np.zeros(self.n) if qd is None else np.clip(np.asarray(qd, dtype=float), -self.v_max, self.v_max)
         self._set_target(q, v, min_duration)
         self.active = True
-
-    def set_waypoints(self, waypoints: list[Waypoint]) -> None:
-        """Follow ``waypoints`` in order (replacing any running motion smoothly)."""
-        if not waypoints:
-            self.set_waypoint_arrays(np.zeros(0), np.zeros((0, self.n)), np.zeros((0, self.n)))
-            return
-        self.set_waypoint_arrays(np.array([w.time for w in waypoints], dtype=float),
-                                 np.array([w.position for w in waypoints], dtype=float),
-                                 np.array([w.velocity for w in waypoints], dtype=float))
 
     def set_waypoint_arrays(self, times: np.ndarray, positions: np.ndarray, velocities: np.ndarray) -> None:
         """Follow the waypoints ``times`` ``(n,)`` [s], ``positions``, ``velocities`` ``(n, 7)`` in order.
