@@ -224,15 +224,20 @@ def test_sigterm_stops_the_loop_process_in_order():
     lp.stop()
 
 
-def test_a_long_trajectory_is_taken_without_stalling_the_loop(loop):
+def test_a_long_prepared_trajectory_is_taken_and_followed(loop):
     from pa10_driver.controller import prepare_trajectory
 
+    # 20 000 points: prepared on this side; the loop process only swaps the arrays in
     n = 20000
     times = np.linspace(0.01, 200.0, n)
     pts = MODEL.ready_pose[None, :] + 0.1 * np.sin(np.linspace(0, 20, n))[:, None]
     tr = prepare_trajectory(np.arange(7), times, pts, None, MODEL.q_min, MODEL.q_max,
                             np.asarray(MODEL.velocity_limits), 0.05)
     loop.call('request_mode', int(Mode.TRAJECTORY))
+    q0 = loop.snapshot.state.position.copy()
     loop.call('command_prepared_trajectory', tr)
     status = loop.status()
     assert status.controller.trajectory_active and status.controller.counters.commands_accepted == 1
+    # it is followed: every joint moves the same way as the first points do (sin rises from 0)
+    wait_until(lambda: np.all(loop.snapshot.state.position - q0 > 1e-3), WAIT, 'the arm to follow the trajectory')
+    assert loop.status().controller.trajectory_active
