@@ -328,7 +328,14 @@ class LoopProcess:
 
     def _send_or_refuse(self, message: tuple) -> None:
         try:
-            self._send(message)
+            data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        except (pickle.PicklingError, TypeError, AttributeError) as exc:
+            # before anything is written: the stream stays intact and the caller gets a refusal
+            raise CommandRefused(f'request not sendable: {type(exc).__name__}: {exc}') from exc
+        try:
+            assert self._requests is not None, 'start() first'
+            with self._send_lock:
+                self._requests.send_bytes(data)
         except (OSError, ValueError) as exc:
             raise CommandRefused(f'servo loop process gone: {self.error or exc}') from exc
 

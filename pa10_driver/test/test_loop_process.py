@@ -241,3 +241,12 @@ def test_a_long_prepared_trajectory_is_taken_and_followed(loop):
     # it is followed: every joint moves the same way as the first points do (sin rises from 0)
     wait_until(lambda: np.all(loop.snapshot.state.position - q0 > 1e-3), WAIT, 'the arm to follow the trajectory')
     assert loop.status().controller.trajectory_active
+
+
+def test_an_unsendable_request_is_refused_and_the_channel_stays_usable(loop):
+    with pytest.raises(CommandRefused, match='not sendable'):
+        loop.call('configure', command_timeout=threading.Lock())
+    with pytest.raises(CommandRefused, match='not sendable'):
+        loop.call('refuse', threading.Lock(), reply=False)
+    loop.call('configure', command_timeout=0.2)
+    assert loop.status().controller.config.command_timeout == 0.2
