@@ -361,9 +361,9 @@ class LoopProcess:
     # ------------------------------------------------------------------------------- events
     def _event_loop(self) -> None:
         assert self._events is not None
-        if self.spec.realtime_priority > 1:
-            # the snapshots are published from here: just below the loop, above everything normal
-            set_realtime(self.spec.realtime_priority - 1)
+        # Normal scheduling on purpose: this thread publishes through DDS, and under SCHED_FIFO it
+        # starved the middleware's own (normal-priority) threads, so that subscribers that joined
+        # later went seconds without a joint state (measured: 3 of 6 servo starts).
         sock = self._events
         while True:
             try:
