@@ -165,7 +165,8 @@ def main() -> int:
         # --- 4. servo: 5 cm up along +z ------------------------------------------------------
         ros.run('pa10_kinematics', 'servo')
         status = ros.collect(names.SERVO_STATUS, ServoStatus, keep=50)
-        status.wait_for_message(timeout=30.0, what='the servo node to report status')
+        # ready when it has joint states (IDLE), not merely up (NO_JOINT_STATE until the first arrives)
+        status.wait_for_message(lambda m: m.code == ServoStatus.IDLE, timeout=30.0, what='the servo node ready (IDLE)')
         ros.call(set_mode, SetMode.Request(mode=SetMode.Request.VELOCITY))
         twist_pub = ros.publisher(names.SERVO_TWIST, TwistStamped, names.COMMAND_PUB_QOS)
         ros.wait_for_subscribers(twist_pub, 1)
