@@ -9,8 +9,11 @@ calls the ``command_*`` / mode / latch methods. Both sides hold the loop's lock 
 The PA10 takes speed commands, so POSITION, TRAJECTORY and HOLD are speed commands
 ``q̇_ref + K_p (q_ref − q)`` around a jerk-limited ruckig reference (a stamped, consistent stream of
 position targets, like the thesis's 10 ms IK samples, is followed by extrapolating the latest
-sample with the stream's velocity instead); VELOCITY is the commanded speed, acceleration-limited;
-EFFORT puts the commanded axes in torque mode.
+sample with the stream's velocity instead); VELOCITY is the commanded speed, acceleration-limited,
+and when the command also carries the sender's commanded positions (position + velocity, as the
+servo node sends), the speed ``q̇_cmd + K_p (q_cmd + q̇_cmd (t − t_cmd) − q)`` that servos the arm to
+the sender's commanded state at the driver's own cycle (so the arm follows it whatever the timing of
+the stream); EFFORT puts the commanded axes in torque mode.
 
 Safety rules (issue 4): wrong-mode commands are refused and counted; speed and torque commands are
 clamped to the limits and position targets to the limits minus ``limit_margin``; inside that
@@ -27,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 
 import numpy as np
 
@@ -65,6 +69,8 @@ class ControllerConfig:
         position_gain: K_p of the position loop around the reference [1/s].
         max_dt_factor: The controller integrates at most this many nominal cycles per call (a late
             cycle never produces a jump).
+        velocity_position_tolerance: A position + velocity command whose position is farther than
+            this from the arm on some axis is followed as a speed only (counted as clamped) [rad].
     """
 
     cycle_period: float = 0.002
@@ -72,6 +78,7 @@ class ControllerConfig:
     limit_margin: float = 0.05
     position_gain: float = 20.0
     max_dt_factor: float = 5.0
+    velocity_position_tolerance: float = 0.05
 
 
 @dataclasses.dataclass
@@ -200,6 +207,11 @@ class Controller:
         self._pos_follow: tuple[float, np.ndarray, np.ndarray, float] | None = None
         self._vel_target = np.zeros(N_AXES)
         self._vel_out = np.zeros(N_AXES)
+        # Position + velocity commands: the sender's commanded positions, at _vel_ref_time, on the
+        # axes of _vel_ref_axes (the others follow their speed only).
+        self._vel_ref = np.zeros(N_AXES)
+        self._vel_ref_axes = np.zeros(N_AXES, dtype=bool)
+        self._vel_ref_time = 0.0
         self._eff_target = np.zeros(N_AXES)
         self._eff_active = np.zeros(N_AXES, dtype=bool)
         self._last_command_time: float | None = None
@@ -383,8 +395,19 @@ class Controller:
             self.gen.set_target(target, velocity)
         self._count(clamped)
 
-    def command_velocity(self, idx: np.ndarray, v: np.ndarray, now: float) -> None:
+    def command_velocity(self, idx: np.ndarray, v: np.ndarray, now: float, position: np.ndarray | None = None,
+                         position_time: float | None = None) -> None:
         """Joint speeds [rad/s] for the axes ``idx`` (VELOCITY mode), clamped to the limits.
+
+        Args:
+            idx: ``(k,)`` axes; v: ``(k,)`` speeds [rad/s]; now: arrival time [s] (monotonic).
+            position: ``(k,)`` the sender's commanded positions [rad] at ``position_time`` (position +
+                velocity), or ``None`` (speed only). The arm is then servoed to ``position + v (t −
+                position_time)`` with ``position_gain``. A position farther than
+                ``velocity_position_tolerance`` from the arm (or non-finite) is not used: the command is
+                followed as a speed only and counted as clamped, so a stale or foreign position never
+                makes the arm jump.
+            position_time: When ``position`` holds [s] (same clock as ``now``); default ``now``.
 
         Raises:
             CommandRefused: wrong mode, or brakes engaged (counted).
@@ -392,8 +415,28 @@ class Controller:
         self._accept(Mode.VELOCITY, 'velocity')
         v, clamped = safety.clamp(np.asarray(v, dtype=float), self.v_max[idx])
         self._vel_target[idx] = v
+        self._vel_ref_axes[idx] = False
+        if position is not None:
+            pos = np.asarray(position, dtype=float).reshape(v.shape)
+            t_pos = now if position_time is None else float(position_time)
+            off = np.abs(pos + v * (now - t_pos) - self._q[idx])
+            worst = float(np.max(off)) if np.all(np.isfinite(off)) else math.inf
+            if worst <= self.config.velocity_position_tolerance:
+                self._vel_ref = self._vel_ref_at(now)  # the other axes keep theirs, all dated now
+                self._vel_ref[idx] = pos + v * (now - t_pos)
+                self._vel_ref_axes[idx] = True
+                self._vel_ref_time = now
+            else:
+                clamped = True
+                self.counters.last_rejection = (
+                    f'velocity command: position {worst:.3f} rad from the arm (tolerance '
+                    f'{self.config.velocity_position_tolerance} rad): followed as a speed only')
         self._fresh_stream(now)
         self._count(clamped)
+
+    def _vel_ref_at(self, now: float) -> np.ndarray:
+        """The position + velocity reference extrapolated to ``now`` with the commanded speeds."""
+        return self._vel_ref + self._vel_target * (now - self._vel_ref_time)
 
     def command_effort(self, idx: np.ndarray, tau: np.ndarray, now: float) -> None:
         """Joint torques [N·m] for the axes ``idx`` (EFFORT mode), clamped to the limits.
@@ -506,7 +549,11 @@ class Controller:
                 self._holding = True
                 self.gen.reset(q)
         elif self.mode == Mode.VELOCITY and not self._holding:
-            self._vel_out = safety.ramp_towards(self._vel_out, self._vel_target, self.a_max, dt)
+            target = self._vel_target
+            if np.any(self._vel_ref_axes):
+                err = np.where(self._vel_ref_axes, self._vel_ref_at(now) - q, 0.0)
+                target = target + cfg.position_gain * err
+            self._vel_out = safety.ramp_towards(self._vel_out, target, self.a_max, dt)
             v = self._vel_out
         else:
             ref = self._follow_stream(now) if self.mode == Mode.POSITION and self._pos_follow else None
@@ -565,6 +612,7 @@ class Controller:
         self._pos_follow = None
         self._vel_target = np.zeros(N_AXES)
         self._vel_out = np.zeros(N_AXES)
+        self._vel_ref_axes = np.zeros(N_AXES, dtype=bool)
         self._eff_target = np.zeros(N_AXES)
         self._eff_active = np.zeros(N_AXES, dtype=bool)
         self._last_command_time = None
@@ -578,6 +626,7 @@ class Controller:
         if now - self._last_command_time > self.config.command_timeout:
             self._stopping = True
             self.command_timed_out = True
+            self._vel_ref_axes[:] = False
             self.counters.command_timeouts += 1
             if self.mode == Mode.EFFORT:
                 self._vel_out = np.clip(qd, -self.v_max, self.v_max)

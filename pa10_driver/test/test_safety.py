@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pa10_driver import safety
-from pa10_driver.backend import AxisMode
+from pa10_driver.backend import AxisCommand, AxisMode
 from pa10_driver.controller import CommandRefused, Controller, ControllerConfig, Mode
 from pa10_driver.mock_backend import MockBackend
 from pa10_driver.servo_loop import ServoLoop
@@ -91,6 +91,68 @@ def test_velocity_command_moves_clamped_and_acceleration_limited():
     rig.ctrl.command_velocity(ALL, np.full(7, 100.0), rig.t)
     rig.cycles(1)
     assert np.all(np.abs(rig.cmd.value) <= MODEL.velocity_limits + 1e-12)
+
+
+class SlowArm(MockBackend):
+    """A speed loop that reaches 95 % of the commanded speed (a real amplifier's gain error)."""
+
+    def exchange(self, command, dt):
+        command = AxisCommand(mode=command.mode, value=0.95 * np.asarray(command.value), servo_on=command.servo_on,
+                              brake_on=command.brake_on)
+        return super().exchange(command, dt)
+
+
+@pytest.mark.parametrize('with_position', [True, False])
+def test_position_and_velocity_commands_servo_the_arm_to_the_senders_state(with_position):
+    # The sender streams its commanded state q_c(t) (position for t + one cycle, and velocity)
+    # with irregular timing: bursts of late commands, a 12 ms gap. With the position the arm
+    # follows q_c within 2 mrad despite a 5 % speed-loop error; as a speed only it drifts.
+    rig = Rig()
+    rig.backend = SlowArm(rig.q)
+    rig.loop = ServoLoop(rig.backend, rig.ctrl, DT)
+    rig.loop.open_for_test()
+    rig.mode(Mode.VELOCITY)
+    q0 = rig.q.copy()
+    t0 = rig.t
+    amp, w = 0.3, 2.0  # rad, rad/s
+
+    def q_c(t):
+        return q0 + amp * (1 - np.cos(w * (t - t0)))
+
+    def qd_c(t):
+        return amp * w * np.sin(w * (t - t0)) * np.ones(7)
+
+    gaps = [1, 1, 1, 3, 1, 1, 6, 1, 2, 1]
+    worst, k = 0.0, 0
+    while rig.t - t0 < 2.0:
+        label = rig.t + DT
+        rig.ctrl.command_velocity(ALL, qd_c(rig.t), rig.t, position=q_c(label) if with_position else None,
+                                  position_time=label)
+        rig.cycles(gaps[k % len(gaps)])
+        k += 1
+        worst = max(worst, float(np.max(np.abs(rig.q - q_c(rig.t)))))
+    if with_position:
+        assert worst < 2e-3
+        assert rig.ctrl.counters.commands_clamped == 0
+    else:
+        assert worst > 1e-2
+
+
+def test_a_position_far_from_the_arm_is_followed_as_a_speed_only_and_counted():
+    rig = Rig(velocity_position_tolerance=0.05)
+    rig.mode(Mode.VELOCITY)
+    q = rig.q.copy()
+    prev = rig.cmd.value.copy()
+    for _ in range(100):
+        rig.ctrl.command_velocity(ALL, np.full(7, 0.1), rig.t, position=q + 0.3, position_time=rig.t)
+        rig.cycles(1)
+        assert np.all(np.abs(rig.cmd.value - prev) <= MODEL.acceleration_limits * DT + 1e-12)  # never a jump
+        prev = rig.cmd.value.copy()
+    assert rig.ctrl.counters.commands_clamped == 100
+    assert 'followed as a speed only' in rig.ctrl.counters.last_rejection
+    assert rig.cmd.value[0] == pytest.approx(0.1)  # the speed alone, no pull towards the far position
+    rig.ctrl.command_velocity(ALL, np.full(7, 0.1), rig.t, position=np.full(7, np.nan), position_time=rig.t)
+    assert rig.ctrl.counters.commands_clamped == 101
 
 
 def test_approaching_a_position_limit_scales_the_speed_down_and_never_crosses():

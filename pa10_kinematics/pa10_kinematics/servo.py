@@ -308,7 +308,8 @@ class ServoOutput:
     """Result of one cycle.
 
     Attributes:
-        position: ``(7,)`` commanded joint angles at the end of the cycle [rad].
+        position: ``(7,)`` commanded joint angles for ``now + dt`` [rad] (one nominal cycle after the
+            cycle's time, whatever its measured duration: a late cycle catches up).
         velocity: ``(7,)`` joint velocity to command for this cycle [rad/s] (the mean over the cycle,
             consistent with ``position``).
         acceleration: ``(7,)`` commanded joint acceleration [rad/s²].
@@ -671,6 +672,54 @@ class Servo:
         self._kind_prev = CommandKind.NONE
         self._twist = [0.0] * 6
         self._twist_acc = [0.0] * 6
+        self._reset_path_clock()
+
+    def _reset_path_clock(self) -> None:
+        # The commanded path's own timeline (_path_increment): the time up to which it is
+        # integrated, the twist in force since the latest sample, that sample's stamp as sent and
+        # as used (clamped).
+        self._path_time: float | None = None
+        self._path_twist = [0.0] * 6
+        self._path_sample = math.nan
+        self._path_sample_time = -math.inf
+
+    def _path_increment(self, v_new: list[float], stamp: float, now: float) -> list[float]:
+        """The commanded path's twist integrated over this cycle, on the command stamps' timeline.
+
+        A twist sample is in force from its stamp until the next sample's stamp (zero-order hold on
+        the sender's clock, not on the arrival times): when a new sample arrives, the time the
+        previous twist was extrapolated past the new stamp is given back to the new twist. So the
+        path the servo commands does not depend on the transport's latency or on when this loop's
+        cycles run, and a stream of ``n`` samples ``Δt`` apart moves by ``Σ v Δt`` exactly (a line
+        ends on its end point). The cycle at ``now`` integrates up to ``now + dt`` (the time its
+        commanded state is for: one nominal cycle ahead, whatever ``h``, so that a late cycle catches
+        up the time it lost instead of running ahead by it).
+
+        Stamps are clamped to [previous sample, ``now + dt``] and to at most ``incoming_command_timeout``
+        in the past (a sender clock ahead of this one delays its samples by a cycle; a late sample
+        never rewrites more than the timeout of the path).
+
+        Returns:
+            The 6 components ``∫ v dt`` [m, rad] of this cycle (before velocity scaling).
+        """
+        t_path = self._path_time
+        if t_path is None:  # a new motion: it started at its first sample's stamp
+            t_path = min(max(stamp, now - self.params.incoming_command_timeout), now + self.dt)
+        end = max(now + self.dt, t_path)  # never backwards
+        v_prev = self._path_twist
+        if stamp != self._path_sample:
+            # The previous twist held from the path's time to the new stamp (back, if it was
+            # extrapolated past it), the new one from there to the end of this cycle.
+            s = min(max(stamp, self._path_sample_time, t_path - self.params.incoming_command_timeout), end)
+            self._path_sample, self._path_sample_time = stamp, s
+            a, b = s - t_path, end - s
+            inc = [a * x + b * y for x, y in zip(v_prev, v_new)]
+        else:
+            d = end - t_path
+            inc = [d * y for y in v_new]
+        self._path_twist = v_new
+        self._path_time = end
+        return inc
 
     def reset(self, q: object, qd: object = None) -> None:
         """(Re)start the commanded state at ``q`` ``(7,)`` [rad] (velocity ``qd``, default 0).
@@ -970,7 +1019,7 @@ class Servo:
         v_mean = [(a - b) * rh for a, b in zip(q_next, qL)]
         q_arr = np.array(q_next)
         self.q, self.qd, self.qdd = q_arr, np.array(qd_next), np.array(qdd_next)
-        self._history.append((now + h, q_arr))
+        self._history.append((now + self.dt, q_arr))
         if len(self._history) > HISTORY_LENGTH:
             del self._history[0]
         if self._track is not None and p.tracking_gain > 0.0:
@@ -981,11 +1030,16 @@ class Servo:
         # Advance the references with the scaled feed-forward.
         if cartesian and self._p_ref is not None and self._R_ref is not None:
             f = scale * h
-            if v_cmd[0] or v_cmd[1] or v_cmd[2]:
+            if kind is CommandKind.TWIST:
+                d_raw = self._path_increment(v_cmd, command.stamp, now)
+            else:  # no twist in force: the path stops where its last sample left it
+                d_raw = zero6
+                self._reset_path_clock()
+            if d_raw[0] or d_raw[1] or d_raw[2]:
                 a0, a1, a2 = self._p_raw
-                self._p_raw = [a0 + f * v_cmd[0], a1 + f * v_cmd[1], a2 + f * v_cmd[2]]
-            if v_cmd[3] or v_cmd[4] or v_cmd[5]:
-                self._R_raw = _exp_so3([f * x for x in v_cmd[3:]]) @ self._R_raw
+                self._p_raw = [a0 + scale * d_raw[0], a1 + scale * d_raw[1], a2 + scale * d_raw[2]]
+            if d_raw[3] or d_raw[4] or d_raw[5]:
+                self._R_raw = _exp_so3([scale * x for x in d_raw[3:]]) @ self._R_raw
             if v_ff[0] or v_ff[1] or v_ff[2]:
                 a0, a1, a2 = self._p_ref
                 self._p_ref = [a0 + f * v_ff[0], a1 + f * v_ff[1], a2 + f * v_ff[2]]

@@ -163,6 +163,35 @@ def test_twist_in_base_frame_moves_the_flange_along_the_command():
     assert np.linalg.norm(T1[:3, :3] - T0[:3, :3]) < 1e-5
 
 
+def _stream_with_irregular_cycles(servo, v, duration, latency, periods):
+    """Stream ``v`` (samples every DT, stamped when sent) for ``duration`` s, then zeros for 3 s,
+    to a servo whose cycles run at ``periods`` (cycled) and see the newest sample older than
+    ``latency(t)``; each cycle integrates its measured period, as the node's loop does."""
+    t, i, prev = 0.0, 0, 0.0
+    while t < duration + 3.0:
+        t += periods[i % len(periods)]
+        i += 1
+        stamp = math.floor((t - latency(t)) / DT) * DT
+        twist = np.asarray(v, float) if 0.0 <= stamp < duration - 1e-9 else np.zeros(6)
+        servo.step(ServoCommand(kind=CommandKind.TWIST, stamp=stamp, twist=twist), t, t - prev if i > 1 else DT)
+        prev = t
+
+
+def test_commanded_path_follows_the_stamps_whatever_the_latency_and_cycle_timing():
+    # A sample holds from its stamp to the next one's: the line ends on its end point although the
+    # transport was slow at the start (3 ms) and fast at the end (0.5 ms) and the loop stalled (12 ms
+    # cycles, then short ones). Integrating each sample from its arrival, the path would end
+    # v * 2.5 ms = 0.125 mm short.
+    s = Servo(model=M)
+    q0 = start_pose()
+    s.reset(q0)
+    v = [0.0, 0.05, 0.0, 0.0, 0.0, 0.0]
+    periods = [DT, DT, 0.0025, 0.0015, 0.012, 0.0005, 0.0005, DT, 0.003, 0.001]
+    _stream_with_irregular_cycles(s, v, 1.0, lambda t: 0.003 if t < 0.5 else 0.0005, periods)
+    d = fk(s.q, M)[:3, 3] - fk(q0, M)[:3, 3]
+    assert np.linalg.norm(d - np.array(v[:3]) * 1.0) < 1e-5
+
+
 def test_twist_in_flange_frame_is_rotated_into_the_base():
     s = Servo(model=M)
     q0 = start_pose()

@@ -10,7 +10,8 @@ publishers send the loop's latest snapshot.
 Publishes ``joint_states`` (sensor_msgs/JointState, ``state_rate``, each a fresh servo-loop state), ``driver_state``
 (pa10_msgs_py/DriverState), ``/diagnostics`` (~1 Hz) and ``robot_description`` (latched).
 Subscribes ``command/position``, ``command/velocity``, ``command/effort`` (sensor_msgs/JointState,
-the named joints' position / velocity / effort field) and ``joint_trajectory``
+the named joints' position / velocity / effort field; a ``command/velocity`` that also fills
+``position`` is a position + velocity command, dated by its stamp) and ``joint_trajectory``
 (trajectory_msgs/JointTrajectory). Services ``set_mode`` (pa10_msgs_py/SetMode), ``enable``,
 ``disable``, ``estop``, ``reset`` (std_srvs/Trigger).
 """
@@ -64,8 +65,10 @@ SCHEMA: tuple[Param, ...] = (
     Param('command_timeout', 0.1, 'a velocity/effort stream older than this stops the arm', 's', (0.005, 10.0)),
     Param('limit_margin', 0.05, 'zone before each position limit: targets clamped to it, speeds scaled down',
           'rad', (0.001, 0.5)),
-    Param('position_gain', 20.0, 'position loop gain K_p (speed = qd_ref + K_p (q_ref - q))', '1/s',
-          (0.1, 200.0)),
+    Param('position_gain', 20.0, 'position loop gain K_p (speed = qd_ref + K_p (q_ref - q)), also of '
+          'position + velocity commands on command/velocity', '1/s', (0.1, 200.0)),
+    Param('velocity_position_tolerance', 0.05, 'a position + velocity command whose position is farther than '
+          'this from the arm is followed as a speed only (counted as clamped)', 'rad', (0.001, 1.0)),
     Param('start_enabled', True, 'release the brakes at start (servo power on)', read_only=True),
     Param('loop_process', True, 'run the servo loop in a process of its own (no interpreter lock shared with '
           'the ROS executor; false: a thread of the driver process)', read_only=True),
@@ -90,7 +93,7 @@ SCHEMA: tuple[Param, ...] = (
     *ARCNET_PARAMS,
 )
 
-_LIVE = ('command_timeout', 'limit_margin', 'position_gain')
+_LIVE = ('command_timeout', 'limit_margin', 'position_gain', 'velocity_position_tolerance')
 
 
 class DriverNode(Node):
@@ -113,7 +116,8 @@ class DriverNode(Node):
         if len(self.cfg['initial_positions']) != n:
             raise BackendError(f'initial_positions: expected {n} values, got {len(self.cfg["initial_positions"])}')
         ccfg = ControllerConfig(cycle_period=self.cfg['cycle_period'], command_timeout=self.cfg['command_timeout'],
-                                limit_margin=self.cfg['limit_margin'], position_gain=self.cfg['position_gain'])
+                                limit_margin=self.cfg['limit_margin'], position_gain=self.cfg['position_gain'],
+                                velocity_position_tolerance=self.cfg['velocity_position_tolerance'])
         spec = LoopSpec(backend=self.cfg['backend'], model_preset=self.cfg['model_preset'],
                         params=dict(self.cfg),
                         controller=ccfg, enabled=self.cfg['start_enabled'], period=self.cfg['cycle_period'],
@@ -236,7 +240,25 @@ class DriverNode(Node):
             self._store('command_position', *parsed, now, stamp=stamp)
 
     def _on_velocity(self, msg: JointState) -> None:
-        self._joint_command(msg, 'velocity', 'command_velocity')
+        if not msg.position:
+            self._joint_command(msg, 'velocity', 'command_velocity')
+            return
+        # Position + velocity (the servo node's command): the arm is servoed to the sender's
+        # commanded state, dated by the stamp (the time the position is for, which may be up to a
+        # timeout ahead of now; same-host clock; otherwise the arrival time).
+        now = time.monotonic()
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        offset = time.time() - stamp if stamp else 0.0
+        t_pos = now - offset if abs(offset) <= self.cfg['command_timeout'] else now
+        parsed = self._parse(msg, 'velocity')
+        if parsed is None:
+            return
+        try:
+            _, pos = joint_field(msg, 'position', self.joint_names)
+        except MessageError as exc:
+            self._reject(f'velocity command: {exc}')
+            return
+        self._store('command_velocity', *parsed, now, position=pos, position_time=t_pos)
 
     def _on_effort(self, msg: JointState) -> None:
         self._joint_command(msg, 'effort', 'command_effort')

@@ -126,6 +126,9 @@ SCHEMA: tuple[Param, ...] = (
     Param('pose_angular_tolerance', _D.pose_angular_tolerance, 'pose target reached within this angle', 'rad',
           (1e-6, 1.0)),
     Param('pose_gain', _D.pose_gain, 'pose tracking gain', '1/s', (0.01, 100.0)),
+    Param('tracking_gain', _D.tracking_gain, 'joint-space feedback on the arm\'s tracking error (the commanded '
+          'state at the measurement\'s stamp minus the measurement), added to the published velocity; 0: off',
+          '1/s', (0.0, 100.0)),
     Param('resync_tolerance', _D.resync_tolerance, 'commanded state reset to joint_states beyond this '
           'difference', 'rad', (1e-4, 1.0)),
     Param('arm_angle_rate_timeout', _D.arm_angle_rate_timeout, 'arm-angle rate older than this counts as zero',
@@ -412,7 +415,7 @@ class ServoNode(Node):
         if publish_tail > 0:
             publish_tail -= 1
             msg = fill_joint_state(JointState(), out.position, out.velocity, None, self.model.joint_names)
-            msg.header.stamp = ns_to_time(int(now * 1e9))
+            msg.header.stamp = ns_to_time(int((now + self._period) * 1e9))  # the time the position is for
             self._cmd_pub.publish(msg)
         code, message = out.code, out.message
         if out.active_input == '' and cmd_copy.kind is CommandKind.NONE and code is ServoCode.OK:
