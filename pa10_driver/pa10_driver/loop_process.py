@@ -46,7 +46,8 @@ import numpy as np
 
 from pa10_driver.backend import N_AXES, ArmState, AxisCommand, BackendError
 from pa10_driver.controller import CommandRefused, Controller, ControllerConfig, ControllerStatus, Counters
-from pa10_driver.servo_loop import LoopSnapshot, LoopStats, LoopStatus, ServoLoop, set_realtime
+from pa10_driver.servo_loop import LoopSnapshot, LoopStats, LoopStatus, ServoLoop
+from pa10_msgs_py.realtime import set_realtime
 
 #: Interpreter-lock switch interval of the loop process [s] (see :func:`main`).
 GIL_SWITCH_INTERVAL = 0.0002

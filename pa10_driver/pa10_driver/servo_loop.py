@@ -21,7 +21,6 @@ import contextlib
 import dataclasses
 import gc
 import math
-import os
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -31,21 +30,7 @@ import numpy as np
 
 from pa10_driver.backend import ArmState, AxisCommand, Backend
 from pa10_driver.controller import CommandRefused, Controller, ControllerStatus
-
-
-def set_realtime(priority: int) -> str:
-    """Put the calling thread under SCHED_FIFO ``priority``; return '' or why it was refused.
-
-    Every thread that takes the interpreter lock beside the loop thread must run at the loop's
-    priority too: a normal thread preempted while it holds the lock would stall the loop for a
-    scheduler time slice (priority inversion).
-    """
-    try:  # Linux: pid 0 is the calling thread
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
-        return ''
-    except (AttributeError, OSError) as exc:  # not permitted (no CAP_SYS_NICE) or not Linux
-        return f'SCHED_FIFO {priority} refused: {exc}'
-
+from pa10_msgs_py.realtime import set_realtime
 
 #: Resolution of the period and compute-time histograms [s] (their quantiles are bin upper edges).
 HISTOGRAM_BIN = 10e-6

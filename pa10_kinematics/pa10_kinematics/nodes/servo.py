@@ -9,8 +9,10 @@ Interfaces (names and QoS from :mod:`pa10_msgs_py.names`, relative to the node's
   depth 1. A command's age comes from its header stamp (a zero stamp, and the Float64, count from
   reception); older than ``incoming_command_timeout`` brings a smooth halt.
 * subscribes ``joint_states`` to initialise and resynchronise the commanded state.
-* publishes ``command/velocity`` (``sensor_msgs/JointState``: velocity = the cycle's command,
-  position = the commanded state) every servo cycle while there is motion to command, and
+* publishes ``command/velocity`` (``sensor_msgs/JointState``: velocity = the cycle's command;
+  in normal mode with ``command_position`` also position = the commanded state, stamped with the
+  time it is for, one period after the cycle: the driver servos the arm to it) every servo cycle
+  while there is motion to command, and
   ``servo/status`` (``pa10_msgs_py/msg/ServoStatus``) at ``status_rate`` and on every code change.
 * service ``servo/pause`` (``std_srvs/SetBool``): true pauses (smooth halt, then hold), false resumes.
 * calls the driver's ``set_mode`` (VELOCITY) once, when the first motion command arrives, if
@@ -56,6 +58,7 @@ from pa10_msgs_py.conversions import (
 from pa10_msgs_py.msg import ServoStatus
 from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
+from pa10_msgs_py.realtime import set_realtime
 from pa10_msgs_py.srv import SetMode
 
 _D = ServoParams()
@@ -69,6 +72,9 @@ SCHEMA: tuple[Param, ...] = (
     Param('model_preset', 'pa10_7c', 'robot model preset (pa10_model.yaml)', read_only=True,
           choices=available_presets()),
     Param('rate', 500.0, 'servo cycle rate (command/velocity publish rate)', 'Hz', (10.0, 1000.0), read_only=True),
+    Param('realtime_priority', 0, 'SCHED_FIFO priority of the servo loop thread (below the driver loop\'s); 0: normal '
+          'scheduling. Needs CAP_SYS_NICE; if refused, the loop runs at normal priority and a warning says why', '',
+          (0, 98), read_only=True),
     Param('cycle_on_command', True, 'when idle, run a cycle as soon as a motion command arrives (at least half '
           'a period after the last) and restart the schedule from it, instead of waiting for the next tick',
           read_only=True),
@@ -135,6 +141,9 @@ SCHEMA: tuple[Param, ...] = (
           's', (0.001, 10.0)),
     Param('joint_state_timeout', 0.5, 'no joint_states for this long: NO_JOINT_STATE, no command', 's',
           (0.01, 10.0)),
+    Param('command_position', True, 'normal mode: fill command/velocity\'s position with the commanded state '
+          '(a position + velocity command: the driver servos the arm to it on its own cycle); false, and always '
+          'in thesis mode: velocity only'),
     Param('switch_driver_mode', True, 'ask the driver for VELOCITY mode when the first motion command arrives'),
     Param('invalid_status_hold', 0.5, 'the status reports INVALID_COMMAND this long after a refusal', 's',
           (0.0, 10.0)),
@@ -302,6 +311,10 @@ class ServoNode(Node):
     # ------------------------------------------------------------------ the loop
     def _loop(self) -> None:
         """Cycles on the absolute-deadline schedule (:attr:`_next_t`), which an on-command cycle moves."""
+        priority = int(self._cfg['realtime_priority'])
+        refused = set_realtime(priority) if priority > 0 else ''
+        if refused:
+            self.get_logger().warning(f'servo loop at normal priority: {refused}')
         with self._cycle_lock:
             self._next_t = self._last_t = self._last_stats = time.monotonic()
         while not self._stop.is_set():
@@ -414,7 +427,9 @@ class ServoNode(Node):
             publish_tail = int(0.1 / self._period) + 1  # keep publishing (zeros) a little after the motion
         if publish_tail > 0:
             publish_tail -= 1
-            msg = fill_joint_state(JointState(), out.position, out.velocity, None, self.model.joint_names)
+            with_position = cfg['command_position'] and cfg['mode'] == 'normal'
+            msg = fill_joint_state(JointState(), out.position if with_position else None, out.velocity, None,
+                                   self.model.joint_names)
             msg.header.stamp = ns_to_time(int((now + self._period) * 1e9))  # the time the position is for
             self._cmd_pub.publish(msg)
         code, message = out.code, out.message
