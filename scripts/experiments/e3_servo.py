@@ -67,6 +67,8 @@ LINES = {
     'E3c': np.array([0.0, 0.1, 0.1]),
 }
 TRAJECTORIES = ('E3a', 'E3b', 'E3c', 'E3d')
+#: SCHED_FIFO priority of the ros transport's twist stream (below the servo loop's 40 and the driver's 50).
+CLIENT_PRIORITY = 30
 #: Extra facts of the last run (transport specific), copied into its figures.
 RUN_NOTES: dict = {}
 
@@ -151,6 +153,8 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
     from pa10_msgs_py import names
     from pa10_msgs_py.conversions import joint_state_arrays, time_to_sec
     from pa10_msgs_py.msg import ServoStatus
+    from pa10_msgs_py.node_main import GIL_SWITCH_INTERVAL
+    from pa10_msgs_py.realtime import set_realtime
     from pa10_msgs_py.srv import SetMode
     from pa10_msgs_py.testing import RosHarness
 
@@ -175,6 +179,10 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
         stop = threading.Event()
 
         def publish() -> None:
+            # The client's stream is the experiment's input: a stall in it is a gap the servo
+            # rightly holds the last twist over (a 90 ms gap on the circle bends the path by
+            # 0.2 mm), so the stream runs as the servo's loop does, under SCHED_FIFO where allowed.
+            set_realtime(CLIENT_PRIORITY)
             nxt = time.monotonic()
             while not stop.is_set():
                 now = clock.now()
@@ -193,6 +201,8 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
                     stop.wait(d)
 
         th = threading.Thread(target=publish, daemon=True)
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL)  # as in the suite's nodes (node_main)
         # This process is the servo's client: a full garbage collection over the thousands of
         # collected joint_states (tens of ms) would stall the twist stream past the servo's 0.1 s
         # timeout and make the servo halt, measuring the client instead of the servo.
@@ -202,6 +212,7 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
             th.join(DURATION + settle + 30.0)
         finally:
             gc.enable()
+            sys.setswitchinterval(switch)
         stop.set()
         msgs = js.snapshot()
         t_end = t_start + DURATION

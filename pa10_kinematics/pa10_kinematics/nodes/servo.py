@@ -56,7 +56,7 @@ from pa10_msgs_py.conversions import (
     twist_to_array,
 )
 from pa10_msgs_py.msg import ServoStatus
-from pa10_msgs_py.node_main import run_node
+from pa10_msgs_py.node_main import GIL_SWITCH_INTERVAL, run_node
 from pa10_msgs_py.params import Param, declare, values
 from pa10_msgs_py.realtime import set_realtime
 from pa10_msgs_py.srv import SetMode
@@ -72,9 +72,12 @@ SCHEMA: tuple[Param, ...] = (
     Param('model_preset', 'pa10_7c', 'robot model preset (pa10_model.yaml)', read_only=True,
           choices=available_presets()),
     Param('rate', 500.0, 'servo cycle rate (command/velocity publish rate)', 'Hz', (10.0, 1000.0), read_only=True),
-    Param('realtime_priority', 0, 'SCHED_FIFO priority of the servo loop thread (below the driver loop\'s); 0: normal '
+    Param('realtime_priority', 40, 'SCHED_FIFO priority of the servo loop thread (below the driver loop\'s); 0: normal '
           'scheduling. Needs CAP_SYS_NICE; if refused, the loop runs at normal priority and a warning says why', '',
           (0, 98), read_only=True),
+    Param('gil_switch_interval', GIL_SWITCH_INTERVAL, 'interpreter-lock switch interval of this process: the '
+          'longest the loop thread waits for the lock while the executor runs Python', 's', (1e-5, 0.005),
+          read_only=True),
     Param('cycle_on_command', True, 'when idle, run a cycle as soon as a motion command arrives (at least half '
           'a period after the last) and restart the schedule from it, instead of waiting for the next tick',
           read_only=True),
@@ -164,6 +167,7 @@ class ServoNode(Node):
         self._period = 1.0 / float(cfg['rate'])
         self._status_period = 1.0 / float(cfg['status_rate'])
         self._cfg = cfg
+        sys.setswitchinterval(float(cfg['gil_switch_interval']))
         self.servo = Servo(self._core_params(cfg), self.model, self._period)
         self._lock = threading.Lock()
         self._command = ServoCommand()
