@@ -561,6 +561,35 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+#: The smallest fraction of a joint-velocity change that :class:`Servo` takes as a uniformly scaled
+#: step instead of handing the change to ruckig (joint by joint, time-optimal, but not along the task).
+UNIFORM_STEP_MIN = 0.5
+
+
+def _step_fraction(accel: Sequence[float], accel_prev: Sequence[float], a_max: Sequence[float],
+                   jerk_step: Sequence[float]) -> float:
+    """Largest ``α ≤ 1`` with ``|α a_i| ≤ a_max_i`` and ``|α a_i − a_prev_i| ≤ jerk_step_i`` for all joints.
+
+    ``accel`` is the mean acceleration a full step would take, ``accel_prev`` the previous cycle's,
+    ``jerk_step`` the jerk limits times the cycles' spacing. Returns 0 when no ``α ≥ 0`` satisfies
+    them (the previous acceleration itself is out of reach of zero change).
+    """
+    lo, hi = 0.0, 1.0
+    for a, ap, am, js in zip(accel, accel_prev, a_max, jerk_step):
+        if a == 0.0:
+            if abs(ap) > js:
+                return 0.0
+            continue
+        b1, b2 = (ap - js) / a, (ap + js) / a
+        if b1 > b2:
+            b1, b2 = b2, b1
+        lo = max(lo, b1)
+        hi = min(hi, b2, am / abs(a))
+        if lo > hi:
+            return 0.0
+    return hi
+
+
 # --- the servo ----------------------------------------------------------------------------------
 
 class Servo:
@@ -608,7 +637,9 @@ class Servo:
         # directions of J Jᵀ, and the right-hand sides of its solve.
         self._sv_dirs: list | None = None
         self._rhs = np.zeros((3, 6))
-        self._jerk_step: tuple[float, list[float]] = (0.0, [])  # (h, joint jerk limits × h)
+        self._jerk_step: tuple[float, list[float]] = (0.0, [])  # (spacing, joint jerk limits × spacing)
+        # The previous cycle's duration: consecutive mean accelerations are (h_prev + h) / 2 apart.
+        self._h_prev = self.dt
         self._keep: list = []  # what the null-space term keeps (_with_null_space)
         self._power_phase = 0
         self._l_max = 0.0
@@ -863,7 +894,15 @@ class Servo:
         q = self.q
         assert q is not None
         qL = q.tolist()
-        k = servo_kinematics(qL, self.model)
+        # Kinematics at the state predicted for the end of the cycle (velocity and acceleration of
+        # the commanded state over h): the task's velocity there is the ramp's at the end of the
+        # cycle, so the target joint velocity is the one of that time. Taken at the cycle's start,
+        # the target carried an error of h·(dJ⁺/dt)·v that changed with every irregular cycle; read
+        # as jerk, it handed smooth motions to ruckig, whose joint-by-joint lag turned the flange
+        # (E3 over DDS: 0.06-0.09° at the start of a motion). One evaluation, as before.
+        hh2 = 0.5 * h * h
+        qP = [a + h * b + hh2 * c for a, b, c in zip(qL, self.qd.tolist(), self.qdd.tolist())]
+        k = servo_kinematics(qP, self.model)
         cartesian = kind in (CommandKind.TWIST, CommandKind.ARM_ANGLE_RATE, CommandKind.NONE)
         if kind in (CommandKind.JOINT_JOG, CommandKind.POSE) or self._kind_prev in (CommandKind.JOINT_JOG,
                                                                                      CommandKind.POSE):
@@ -899,8 +938,11 @@ class Servo:
             v_target = [v_cmd[0] + g * lag[0], v_cmd[1] + g * lag[1], v_cmd[2] + g * lag[2],
                         v_cmd[3] + g * lag[3], v_cmd[4] + g * lag[4], v_cmd[5] + g * lag[5]]
             v_ff = self._smooth_twist(v_target if kind is CommandKind.TWIST or any(lag) else None, h)
-            e_p = list(map(_sub, p_ref, k.p.tolist()))
-            e_o = _rotation_error_l(self._R_ref, k.R)
+            # The pose error at the end of the cycle: the reference advanced by this cycle's ramp
+            # against the predicted pose.
+            e_p = [a + h * b - c for a, b, c in zip(p_ref, v_ff[:3], k.p.tolist())]
+            R_end = _exp_so3([h * x for x in v_ff[3:]]) @ self._R_ref if any(v_ff[3:]) else self._R_ref
+            e_o = _rotation_error_l(R_end, k.R)
             if e_p[0] * e_p[0] + e_p[1] * e_p[1] + e_p[2] * e_p[2] > p.max_reference_error ** 2:
                 self._p_ref, self._R_ref = k.p.tolist(), k.R.copy()
                 self._p_raw, self._R_raw = self._p_ref, self._R_ref
@@ -908,8 +950,9 @@ class Servo:
                 e_p, e_o = [0.0] * 3, [0.0] * 3
                 message = message or 'pose reference restarted (error above max_reference_error)'
             gp, go = p.position_gain, p.orientation_gain
-            task = [v_ff[0] + gp * e_p[0], v_ff[1] + gp * e_p[1], v_ff[2] + gp * e_p[2],
-                    v_ff[3] + go * e_o[0], v_ff[4] + go * e_o[1], v_ff[5] + go * e_o[2]]
+            v_end = self._twist  # the ramp's twist at the end of the cycle, where k is
+            task = [v_end[0] + gp * e_p[0], v_end[1] + gp * e_p[1], v_end[2] + gp * e_p[2],
+                    v_end[3] + go * e_o[0], v_end[4] + go * e_o[1], v_end[5] + go * e_o[2]]
         elif kind is CommandKind.POSE:
             T = np.asarray(command.pose, dtype=float)
             e_p = (T[:3, 3] - k.p).tolist()
@@ -990,13 +1033,30 @@ class Servo:
         qd_cur, qdd_cur = self.qd.tolist(), self.qdd.tolist()
         rh = 1.0 / h
         a_direct = [(a - b) * rh for a, b in zip(target, qd_cur)]
-        if self._jerk_step[0] != h:
-            self._jerk_step = (h, [x * h for x in jmax])
+        # a_direct and qdd_cur are mean accelerations over this cycle and the last: their difference
+        # is the jerk times the spacing of the two cycles' midpoints.
+        spacing = 0.5 * (h + self._h_prev)
+        self._h_prev = h
+        if self._jerk_step[0] != spacing:
+            self._jerk_step = (spacing, [x * spacing for x in jmax])
         direct = (all(map(_le, map(abs, a_direct), amax))
                   and all(map(_le, map(abs, map(_sub, a_direct, qdd_cur)), self._jerk_step[1])))
-        if direct:
+        alpha = 1.0
+        if not direct:
+            # A fraction of the step only for a Cartesian motion clear of the joint limits (a jog, a
+            # pose, a stop at a limit need ruckig's planned braking: a greedy fraction would lag the
+            # target and overrun a slow-down profile).
+            alpha = _step_fraction(a_direct, qdd_cur, amax, self._jerk_step[1]) if cartesian and s_lim == 1.0 else 0.0
+        if alpha >= UNIFORM_STEP_MIN:
             # The target is reachable within the acceleration and jerk limits in this cycle: take it
-            # (ruckig would add a lag of a few cycles to every smooth change, joint by joint).
+            # (ruckig would add a lag of a few cycles to every smooth change, joint by joint). Just
+            # out of reach (a smooth command near the limits, read through an irregular cycle):
+            # the same fraction of every joint's velocity change, so that the joint velocity keeps
+            # the direction the task needs and the flange keeps its orientation; the feedback makes
+            # up the rest next cycle.
+            if alpha < 1.0:
+                target = [a + alpha * (b - a) for a, b in zip(qd_cur, target)]
+                a_direct = [alpha * x for x in a_direct]
             qd_next = target
             hh = 0.5 * h
             q_next = [a + hh * (b + c) for a, b, c in zip(qL, qd_cur, qd_next)]
@@ -1049,9 +1109,9 @@ class Servo:
                 # Decelerated, halted or damped: the arm cannot follow the command, so the reference
                 # follows the arm (no error builds up that would later push into the singularity
                 # or the limit).
-                v_now = (k.J @ np.array(v_mean)).tolist()
-                self._p_ref = [a + h * b for a, b in zip(k.p.tolist(), v_now[:3])]
-                self._R_ref = _exp_so3([h * x for x in v_now[3:]]) @ k.R
+                d_now = (k.J @ (q_arr - np.array(qP))).tolist()  # from the predicted to the new state
+                self._p_ref = [a + b for a, b in zip(k.p.tolist(), d_now[:3])]
+                self._R_ref = _exp_so3(d_now[3:]) @ k.R
                 self._p_raw, self._R_raw = self._p_ref, self._R_ref
                 if scale <= 0.0:  # halted: a new command ramps up from rest
                     self._twist, self._twist_acc = [0.0] * 6, [0.0] * 6
@@ -1180,7 +1240,7 @@ class Servo:
         a_direct = [(a - b) * rh for a, b in zip(target, cur)]
         amax, jmax = self._twist_limits
         if (all(map(_le, map(abs, a_direct), amax))
-                and all(map(_le, map(abs, map(_sub, a_direct, acc)), [x * h for x in jmax]))):
+                and all(map(_le, map(abs, map(_sub, a_direct, acc)), [x * 0.5 * (h + self._h_prev) for x in jmax]))):
             # Reachable within the acceleration and jerk limits in this cycle (the slow catch-up
             # onto the path while the command is steady): take it, as the joint smoothing does.
             self._twist, self._twist_acc = target, a_direct

@@ -192,6 +192,29 @@ def test_commanded_path_follows_the_stamps_whatever_the_latency_and_cycle_timing
     assert np.linalg.norm(d - np.array(v[:3]) * 1.0) < 1e-5
 
 
+def test_orientation_holds_through_irregular_cycles():
+    # A line started and stopped abruptly (the ramps near the joint jerk limits), through cycles of
+    # irregular length, as a loaded machine runs them: the commanded flange keeps its orientation.
+    # With the Jacobian taken at the cycle's start, the target joint velocity carried an error that
+    # changed with each cycle's length, ruckig took over joint by joint, and the flange turned 0.06°.
+    s = Servo(model=M)
+    q0 = start_pose(psi=math.pi / 6)
+    s.reset(q0)
+    R0 = fk(q0, M)[:3, :3]
+    periods = [DT, 0.0021, 0.0019, 0.0052, 0.001, 0.0023, 0.0017, DT, 0.0024, 0.0016]
+    t, i, worst = 0.0, 0, 0.0
+    while t < 3.0:
+        h = periods[i % len(periods)]
+        t += h
+        i += 1
+        stamp = math.floor((t - 0.001) / DT) * DT
+        twist = np.array([0.0, 0.05, 0.05, 0.0, 0.0, 0.0]) if stamp < 1.0 else np.zeros(6)
+        out = s.step(ServoCommand(kind=CommandKind.TWIST, stamp=stamp, twist=twist), t, h if i > 1 else DT)
+        R = fk(out.position, M)[:3, :3] @ R0.T
+        worst = max(worst, math.acos(max(-1.0, min(1.0, (np.trace(R) - 1.0) / 2.0))))
+    assert math.degrees(worst) < 0.005
+
+
 def test_twist_in_flange_frame_is_rotated_into_the_base():
     s = Servo(model=M)
     q0 = start_pose()
