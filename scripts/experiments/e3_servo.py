@@ -14,8 +14,9 @@ Transports:
   ROS domain (:class:`pa10_msgs_py.testing.RosHarness`): ``pa10_driver driver`` (sim backend,
   started at the run's first configuration) and ``pa10_kinematics servo`` (``mode`` parameter); this
   script publishes ``servo/twist`` at 500 Hz and records ``joint_states``.
-* ``physics``: ROS-free closed loop, the servo core and :class:`pa10_driver.sim.ArmPhysics` (speed
-  mode, the controller's velocity loop) stepped together at the servo rate; deterministic.
+* ``physics``: ROS-free closed loop, the servo core, the driver's controller and
+  :class:`pa10_driver.sim.ArmPhysics` (speed mode, the controller's velocity loop) stepped together
+  at the servo rate; deterministic.
 
 Figures per run, from the measured joint states (the simulated arm): max and RMS path error [mm]
 (distance of the flange from the path: the line, or the circle), final position error [mm] (from
@@ -119,8 +120,13 @@ def start_configuration(traj: str, psi: float, model) -> np.ndarray:
 
 def run_physics(traj: str, psi: float, mode: str, settle: float, model,
                 **overrides) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """ROS-free closed loop; returns ``(t, q, qd)`` of the measured arm."""
-    from pa10_driver.backend import AxisCommand, AxisMode
+    """ROS-free closed loop in lock-step; returns ``(t, q, qd)`` of the measured arm.
+
+    The servo core's command goes through the driver's :class:`pa10_driver.controller.Controller`
+    (VELOCITY mode; in normal mode as position + velocity, as the node sends it) to the simulated
+    arm, each stepped once per cycle.
+    """
+    from pa10_driver.controller import Controller, ControllerConfig, Mode
     from pa10_driver.sim import ArmPhysics
     from pa10_kinematics.servo import CommandKind, Servo, ServoCommand, ServoParams
 
@@ -128,17 +134,22 @@ def run_physics(traj: str, psi: float, mode: str, settle: float, model,
     q0 = start_configuration(traj, psi, model)
     arm = ArmPhysics(model, q0)
     servo = Servo(ServoParams(mode=mode, **overrides), model, dt)
-    cmd = AxisCommand.hold(brakes=False)
-    cmd.mode = np.full(7, int(AxisMode.SPEED))
+    ctrl = Controller(model, ControllerConfig(cycle_period=dt), enabled=True)
+    axes = np.arange(7)
     n = int(round((DURATION + settle) * RATE))
     ts, qs, qds = [], [], []
     state = arm.state
+    ctrl.compute(state, 0.0, dt)
+    ctrl.request_mode(Mode.VELOCITY)
     for i in range(n):
         t = i * dt
         c = ServoCommand(kind=CommandKind.TWIST, stamp=t, twist=twist_at(traj, t))
         out = servo.step(c, t, dt, measured=state.position)
-        cmd.value = out.velocity
-        state = arm.step(cmd, dt)
+        if mode == 'normal':
+            ctrl.command_velocity(axes, out.velocity, t, position=out.position, position_time=t + dt)
+        else:
+            ctrl.command_velocity(axes, out.velocity, t)
+        state = arm.step(ctrl.compute(state, t, dt), dt)
         ts.append(t + dt)
         qs.append(state.position.copy())
         qds.append(state.velocity.copy())
