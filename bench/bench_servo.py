@@ -10,10 +10,11 @@
      step (numpy solve), and the same with ``numpy.linalg.pinv``;
    * parts: ``servo_kinematics`` (pose, J, ψ, J_ψ in one pass) vs ``frames()``; ``dls_velocity``.
 2. Through DDS (``--no-ros`` skips it), the ``servo`` executable with the simulated driver: the
-   latency from a twist's header stamp to the arrival of the first ``command/velocity`` it causes
-   (the servo idle before each twist), and the part of it up to that command's stamp (the start of
-   the servo cycle that answers; the rest is the cycle, the publish and the hop back),
-   ``--rounds`` rounds per mode; and the servo loop's period
+   latency from a twist's header stamp to the first ``command/velocity`` it causes (the servo idle
+   before each twist): when the command reached a DDS reader (the middleware's reception
+   timestamp: where the driver's subscription receives it, before any executor), when a Python
+   callback in this process ran, and the part up to the start of the servo cycle that answers (the
+   command's stamp minus one period); ``--rounds`` rounds per mode; and the servo loop's period
    and compute statistics as the node logs them.
 
 Timing on a shared machine is pessimistic. Prints a table; exits 0.
@@ -32,6 +33,9 @@ import numpy as np
 from pa10_kinematics import frames, jacobian, load_model
 from pa10_kinematics.servo import CommandKind, Servo, ServoCommand, ServoParams, dls_velocity
 from pa10_kinematics.servo_kinematics import servo_kinematics
+
+#: The servo's period at its default rate (500 Hz) [s].
+SERVO_PERIOD = 0.002
 
 
 def stats(samples: list[float]) -> tuple[float, float]:
@@ -89,8 +93,11 @@ def compute_bench(cycles: int) -> list[tuple[str, float, float]]:
     return rows
 
 
-def latency_bench(rounds: int, mode: str) -> tuple[list[float], list[float], str]:
-    """Twist stamp -> first command arrival, and the part up to the command's stamp (its cycle's start)."""
+def latency_bench(rounds: int, mode: str) -> tuple[list[float], list[float], list[float], str]:
+    """Twist stamp -> first command: at a DDS reader (its reception timestamp), at a Python
+    callback, and up to the start of the servo cycle that answers (from the command's stamp)."""
+    import threading
+
     from geometry_msgs.msg import TwistStamped
     from sensor_msgs.msg import JointState
 
@@ -99,12 +106,21 @@ def latency_bench(rounds: int, mode: str) -> tuple[list[float], list[float], str
     from pa10_msgs_py.msg import ServoStatus
     from pa10_msgs_py.testing import RosHarness
 
-    lat, to_cycle = [], []
+    lat, at_reader, to_cycle = [], [], []
     with RosHarness() as ros:
         ros.run('pa10_driver', 'driver')
         servo = ros.run('pa10_kinematics', 'servo', parameters={'mode': mode})
         status = ros.collect(names.SERVO_STATUS, ServoStatus, keep=5)
         cmds = ros.collect(names.COMMAND_VELOCITY, JointState, qos=names.COMMAND_QOS, keep=5)
+        # The reception timestamp the middleware puts on each sample (system clock, as the stamps):
+        # when the command reached a reader such as the driver's, before any executor ran.
+        received: list[int] = []
+        lock = threading.Lock()
+
+        def on_command(_msg, info) -> None:
+            with lock:
+                received.append(int(info['received_timestamp']))
+        ros.node.create_subscription(JointState, names.COMMAND_VELOCITY, on_command, names.COMMAND_QOS)
         status.wait_for(lambda ms: bool(ms) and ms[-1].code == ServoStatus.IDLE, 60.0, 'servo idle')
         pub = ros.publisher(names.SERVO_TWIST, TwistStamped, names.COMMAND_PUB_QOS)
         ros.wait_for_subscribers(pub, 1, 30.0)
@@ -114,6 +130,8 @@ def latency_bench(rounds: int, mode: str) -> tuple[list[float], list[float], str
             ros.wait_until(lambda: cmds.last is None or time.monotonic() - cmds.receive_times[-1] > 0.3, 10.0,
                            'servo idle')
             cmds.clear()
+            with lock:
+                received.clear()
             # Stream twists as a client would (every 2 ms, each stamped when sent) until the first
             # command arrives; the latency counts from the first twist's stamp (a dropped first
             # twist counts against the servo).
@@ -132,11 +150,15 @@ def latency_bench(rounds: int, mode: str) -> tuple[list[float], list[float], str
             arrival = cmds.receive_times[0]
             arrival_ns = clock.now().nanoseconds - int((time.monotonic() - arrival) * 1e9)
             lat.append((arrival_ns - first_ns) * 1e-9)
-            to_cycle.append((time_to_ns(cmds.snapshot()[0].header.stamp) - first_ns) * 1e-9)
+            with lock:
+                if received:
+                    at_reader.append((received[0] - first_ns) * 1e-9)
+            # The command's stamp is the time its position is for, one servo period after its cycle.
+            to_cycle.append((time_to_ns(cmds.snapshot()[0].header.stamp) - first_ns) * 1e-9 - SERVO_PERIOD)
         log = servo.output()
     servo_log = log
     stat_lines = re.findall(r'loop: .*', servo_log)
-    return lat, to_cycle, (stat_lines[-1] if stat_lines else 'no loop statistics logged (run shorter than 10 s)')
+    return lat, at_reader, to_cycle, (stat_lines[-1] if stat_lines else 'no loop statistics logged (run shorter than 10 s)')
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -151,11 +173,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f'  {name:58s} {med:12.1f} {p99:10.1f}')
     if not args.no_ros:
         for mode in ('normal', 'thesis'):
-            lat, to_cycle, loop = latency_bench(args.rounds, mode)
-            a, c = np.asarray(lat) * 1e3, np.asarray(to_cycle) * 1e3
-            print(f'twist stamp -> command/velocity arrival, servo {mode} mode ({len(a)} rounds): median '
-                  f'{np.median(a):.2f} ms, p90 {np.percentile(a, 90):.2f} ms, max {a.max():.2f} ms; of it '
-                  f'twist stamp -> start of the cycle that answers: median {np.median(c):.2f} ms')
+            lat, at_reader, to_cycle, loop = latency_bench(args.rounds, mode)
+            a, r, c = (np.asarray(x) * 1e3 for x in (lat, at_reader, to_cycle))
+            print(f'twist stamp -> command/velocity, servo {mode} mode ({len(a)} rounds): at a DDS reader median '
+                  f'{np.median(r):.2f} ms, p90 {np.percentile(r, 90):.2f} ms, max {r.max():.2f} ms; at a Python '
+                  f'callback median {np.median(a):.2f} ms, p90 {np.percentile(a, 90):.2f} ms; up to the start of '
+                  f'the cycle that answers: median {np.median(c):.2f} ms')
             print(f'  servo {loop}')
     return 0
 

@@ -20,10 +20,13 @@ Interfaces (names and QoS from :mod:`pa10_msgs_py.names`, relative to the node's
 
 Callbacks only convert, validate and store (style.md item 3); the servo core
 (:class:`pa10_kinematics.servo.Servo`) runs in a dedicated loop thread at ``rate`` with absolute
-deadlines. With ``cycle_on_command`` the first motion command after idle (nothing published) runs
-its cycle at once, in the subscription callback (at least half a period after the previous cycle),
-and the schedule restarts from it, so a motion starts without waiting for the next tick or for the
-loop thread; while moving, the cycles keep the fixed schedule (a regular stream to the driver).
+deadlines, under SCHED_FIFO ``realtime_priority`` where allowed. The input streams (the four command
+topics and ``joint_states``) are subscribed by an input node, ``<name>_input``, that the loop
+thread spins between its cycles, so their callbacks and the cycles never wait for each other's
+interpreter lock; this node's executor keeps the service, the parameters and the driver's mode
+client. With ``cycle_on_command`` the first motion command after idle (nothing published) runs its
+cycle at once, in its callback (at least half a period after the previous cycle), and the schedule
+restarts from it; while moving, the cycles keep the fixed schedule (a regular stream to the driver).
 Invalid commands (NaN, unknown frame or joint) are refused, counted and logged; the
 status then reports ``INVALID_COMMAND`` for ``invalid_status_hold`` seconds.
 """
@@ -37,6 +40,7 @@ import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -65,6 +69,9 @@ _D = ServoParams()
 
 #: Longest cycle the core integrates over [s] (the driver's default command timeout).
 MAX_CYCLE = 0.1
+#: The loop waits on its inputs only when the next cycle is at least this far [s]: rclpy's wait
+#: itself takes ~0.15 ms here, and the cycle must not start late behind it.
+INPUT_SPIN_MIN = 0.0003
 #: The loop logs its period and compute statistics this often [s].
 STATS_INTERVAL = 10.0
 
@@ -182,11 +189,21 @@ class ServoNode(Node):
         self._mode_requested = False
         self._cmd_pub = self.create_publisher(JointState, names.COMMAND_VELOCITY, names.COMMAND_PUB_QOS)
         self._status_pub = self.create_publisher(ServoStatus, names.SERVO_STATUS, names.STATE_QOS)
-        self.create_subscription(TwistStamped, names.SERVO_TWIST, self._on_twist, names.COMMAND_QOS)
-        self.create_subscription(JointState, names.SERVO_JOINT_JOG, self._on_jog, names.COMMAND_QOS)
-        self.create_subscription(PoseStamped, names.SERVO_POSE, self._on_pose, names.COMMAND_QOS)
-        self.create_subscription(Float64, names.SERVO_ARM_ANGLE_RATE, self._on_arm_angle_rate, names.COMMAND_QOS)
-        self.create_subscription(JointState, names.JOINT_STATES, self._on_joint_states, names.COMMAND_QOS)
+        # The streams (commands, joint_states) arrive on an input node that the loop thread spins
+        # between its cycles: their callbacks and the cycles share one thread, so neither waits for
+        # the other's interpreter lock, and a command that finds the servo idle starts its cycle at
+        # once, at the loop's priority. This node's own executor keeps the service, the parameters
+        # and the driver's mode client.
+        self._input = Node(f'{self.get_name()}_input', namespace=self.get_namespace(), context=self.context,
+                           start_parameter_services=False)
+        self._input.create_subscription(TwistStamped, names.SERVO_TWIST, self._on_twist, names.COMMAND_QOS)
+        self._input.create_subscription(JointState, names.SERVO_JOINT_JOG, self._on_jog, names.COMMAND_QOS)
+        self._input.create_subscription(PoseStamped, names.SERVO_POSE, self._on_pose, names.COMMAND_QOS)
+        self._input.create_subscription(Float64, names.SERVO_ARM_ANGLE_RATE, self._on_arm_angle_rate,
+                                        names.COMMAND_QOS)
+        self._input.create_subscription(JointState, names.JOINT_STATES, self._on_joint_states, names.COMMAND_QOS)
+        self._input_executor = SingleThreadedExecutor(context=self.context)
+        self._input_executor.add_node(self._input)
         self.create_service(SetBool, names.SERVO_PAUSE, self._on_pause)
         self._mode_client = self.create_client(SetMode, names.SET_MODE)
         self.add_post_set_parameters_callback(self._on_params_set)
@@ -195,14 +212,12 @@ class ServoNode(Node):
         self.computes: list[float] = []
         self._stop = threading.Event()
         self._cycle_on_command = bool(cfg['cycle_on_command'])
-        # Loop state, shared by the loop thread and the on-command cycle (under _cycle_lock).
-        self._cycle_lock = threading.Lock()
+        # Loop state (the loop thread's alone: the input callbacks run on it too).
         self._next_t = self._last_t = self._last_stats = time.monotonic()
         self._last_status = -math.inf
         self._last_code = None
         self._publish_tail = 0
         self._idle = True
-        self._rerun = False
         # Commands stored so far, and as many as the last cycle saw: an idle servo with nothing new
         # cycles only at status_rate (its cycles otherwise hold the interpreter lock for nothing).
         self._command_seq = 0
@@ -319,47 +334,41 @@ class ServoNode(Node):
         refused = set_realtime(priority) if priority > 0 else ''
         if refused:
             self.get_logger().warning(f'servo loop at normal priority: {refused}')
-        with self._cycle_lock:
-            self._next_t = self._last_t = self._last_stats = time.monotonic()
+        self._next_t = self._last_t = self._last_stats = time.monotonic()
         while not self._stop.is_set():
-            with self._cycle_lock:
-                deadline = self._next_t
-            delay = deadline - time.monotonic()
-            if delay > 0:
-                self._stop.wait(delay)  # then look again: an on-command cycle may have moved the deadline
+            delay = self._next_t - time.monotonic()
+            if 0 < delay < INPUT_SPIN_MIN:
+                time.sleep(delay)  # too close to the deadline for a wait on the inputs (it costs ~0.15 ms)
                 continue
-            with self._cycle_lock:
-                if self._next_t != deadline or self._stop.is_set():
-                    continue
-                now = time.monotonic()
-                # far behind (a stall): restart the schedule instead of a catch-up burst
-                self._next_t = now + self._period if now - deadline > 5 * self._period else deadline + self._period
-                if (self._idle and self._command_seq == self._seen_seq and not self._params_dirty
-                        and self._pause_request is None and now - self._last_idle_cycle < self._status_period):
-                    continue  # idle, nothing new: the next idle cycle at the status rate
-                self._run_cycle(now)
+            if delay > 0:
+                # Input callbacks until the deadline (an on-command cycle may move it), then look again.
+                try:
+                    self._input_executor.spin_once(timeout_sec=delay)
+                except ExternalShutdownException:
+                    return
+                except Exception as exc:  # noqa: BLE001 - an input callback must never end the loop
+                    self.get_logger().error(f'servo input failed: {exc!r}', throttle_duration_sec=1.0)
+                continue
+            deadline = self._next_t
+            now = time.monotonic()
+            # far behind (a stall): restart the schedule instead of a catch-up burst
+            self._next_t = now + self._period if now - deadline > 5 * self._period else deadline + self._period
+            if (self._idle and self._command_seq == self._seen_seq and not self._params_dirty
+                    and self._pause_request is None and now - self._last_idle_cycle < self._status_period):
+                continue  # idle, nothing new: the next idle cycle at the status rate
+            self._run_cycle(now)
 
     def _cycle_now(self) -> None:
-        """The first motion command after idle: its cycle runs now, in the caller's (executor) thread.
-
-        Skipped when the loop is moving or cycled less than half a period ago; when the loop is
-        mid-cycle, it runs the next cycle right after. The schedule restarts one period after this cycle.
-        """
-        if not self._idle:
-            return
-        if not self._cycle_lock.acquire(blocking=False):
-            self._rerun = True  # mid-cycle (it may have read the command too late): another one right after
-            return
-        try:
-            now = time.monotonic()
-            if not self._stop.is_set() and now - self._last_t >= 0.5 * self._period:
-                self._next_t = now + self._period
-                self._run_cycle(now)
-        finally:
-            self._cycle_lock.release()
+        """The first motion command after idle: its cycle runs now (in the loop thread, which runs the
+        input callbacks), unless the loop is moving or cycled less than half a period ago. The
+        schedule restarts one period after this cycle."""
+        now = time.monotonic()
+        if self._idle and not self._stop.is_set() and now - self._last_t >= 0.5 * self._period:
+            self._next_t = now + self._period
+            self._run_cycle(now)
 
     def _run_cycle(self, t0: float) -> None:
-        """One servo cycle at ``t0`` (the caller holds :attr:`_cycle_lock`)."""
+        """One servo cycle at ``t0`` (in the loop thread)."""
         # The measured cycle (the driver applies each command until the next one arrives),
         # bounded: beyond the driver's own command timeout the arm has stopped anyway. After idle
         # (nothing commanded, cycles at the status rate) the nominal one: nothing moved meanwhile.
@@ -377,10 +386,6 @@ class ServoNode(Node):
         except Exception as exc:  # noqa: BLE001 - the loop must survive anything a cycle raises
             self.get_logger().error(f'servo cycle failed: {exc!r}', throttle_duration_sec=1.0)
         self._idle = self._publish_tail == 0
-        if self._rerun:
-            self._rerun = False
-            if self._idle:
-                self._next_t = time.monotonic()  # a command arrived mid-cycle while idle: its cycle now
         self.computes.append(time.monotonic() - t0)
         if t0 - self._last_stats >= STATS_INTERVAL:
             self._last_stats = t0
@@ -466,10 +471,12 @@ class ServoNode(Node):
         self._status_pub.publish(st)
 
     def destroy_node(self) -> None:
-        """Stop the loop thread, then destroy the node."""
+        """Stop the loop thread, then destroy the input node and this one."""
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(timeout=2.0)
+        self._input_executor.shutdown(timeout_sec=1.0)
+        self._input.destroy_node()
         super().destroy_node()
 
 
