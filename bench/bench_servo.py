@@ -158,7 +158,8 @@ def latency_bench(rounds: int, mode: str) -> tuple[list[float], list[float], lis
         log = servo.output()
     servo_log = log
     stat_lines = re.findall(r'loop: .*', servo_log)
-    return lat, at_reader, to_cycle, (stat_lines[-1] if stat_lines else 'no loop statistics logged (run shorter than 10 s)')
+    loop = stat_lines[-1] if stat_lines else 'no loop statistics logged (run shorter than 10 s)'
+    return lat, at_reader, to_cycle, loop
 
 
 def main(argv: list[str] | None = None) -> int:
