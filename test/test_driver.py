@@ -154,6 +154,36 @@ def test_velocity_and_effort_streams_and_timeout_hold():
         d.alive()
 
 
+def test_position_and_velocity_commands_servo_the_arm_and_bad_positions_are_refused():
+    with RosHarness() as ros:
+        d = Driver(ros, velocity_position_tolerance=0.05)
+        assert d.set_mode(SetMode.Request.VELOCITY).success
+        d.wait_state(lambda s: s.mode == DriverState.MODE_VELOCITY, 'mode VELOCITY')
+        q0 = d.q()
+        # Zero speed with a position 0.02 rad ahead on S1: the position part alone moves the arm there.
+        cmd = js('velocity', np.zeros(7))
+        cmd.position = [float(x) for x in q0 + np.array([0.02, 0, 0, 0, 0, 0, 0])]
+        d.stream = (names.COMMAND_VELOCITY, cmd)
+        d.wait_q(lambda q, v: abs(q[0] - (q0[0] + 0.02)) < 5e-4 and abs(v[0]) < 1e-3, 'S1 servoed to the position')
+        assert d.state().commands_clamped == 0
+        # A position far from the arm is not followed: the speed only (zero), counted as clamped.
+        far = js('velocity', np.zeros(7))
+        far.position = [float(x) for x in q0 + 0.5]
+        d.stream = (names.COMMAND_VELOCITY, far)
+        s = d.wait_state(lambda s: s.commands_clamped >= 5, 'far positions counted')
+        assert 'followed as a speed only' in s.last_rejection
+        assert abs(d.q()[0] - (q0[0] + 0.02)) < 1e-3  # held where it was, no pull towards q0 + 0.5
+        # A non-finite position refuses the command (counted), and the node lives on.
+        bad = js('velocity', np.zeros(7))
+        bad.position = [math.nan] * 7
+        rejected = d.state().commands_rejected
+        d.stream = (names.COMMAND_VELOCITY, bad)
+        s = d.wait_state(lambda s: s.commands_rejected > rejected, 'NaN position refused')
+        assert 'position' in s.last_rejection
+        d.stream = None
+        d.alive()
+
+
 def test_estop_latch_reset_and_invalid_input():
     with RosHarness() as ros:
         d = Driver(ros)
