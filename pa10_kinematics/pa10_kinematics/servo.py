@@ -900,8 +900,9 @@ class Servo:
         # the target carried an error of h·(dJ⁺/dt)·v that changed with every irregular cycle; read
         # as jerk, it handed smooth motions to ruckig, whose joint-by-joint lag turned the flange
         # (E3 over DDS: 0.06-0.09° at the start of a motion). One evaluation, as before.
+        qd_cur, qdd_cur = self.qd.tolist(), self.qdd.tolist()
         hh2 = 0.5 * h * h
-        qP = [a + h * b + hh2 * c for a, b, c in zip(qL, self.qd.tolist(), self.qdd.tolist())]
+        qP = [a + h * b + hh2 * c for a, b, c in zip(qL, qd_cur, qdd_cur)]
         k = servo_kinematics(qP, self.model)
         cartesian = kind in (CommandKind.TWIST, CommandKind.ARM_ANGLE_RATE, CommandKind.NONE)
         if kind in (CommandKind.JOINT_JOG, CommandKind.POSE) or self._kind_prev in (CommandKind.JOINT_JOG,
@@ -1030,7 +1031,6 @@ class Servo:
         scale = s_sing * s_lim * s_vel
         target = qd if scale == 1.0 else [x * scale for x in qd]
         # Jerk-limited smoothing: the commanded joint state follows the target velocity.
-        qd_cur, qdd_cur = self.qd.tolist(), self.qdd.tolist()
         rh = 1.0 / h
         a_direct = [(a - b) * rh for a, b in zip(target, qd_cur)]
         # a_direct and qdd_cur are mean accelerations over this cycle and the last: their difference
