@@ -160,11 +160,11 @@ def test_position_and_velocity_commands_servo_the_arm_and_bad_positions_are_refu
         assert d.set_mode(SetMode.Request.VELOCITY).success
         d.wait_state(lambda s: s.mode == DriverState.MODE_VELOCITY, 'mode VELOCITY')
         q0 = d.q()
-        # Zero speed with a position 0.02 rad ahead on S1: the position part alone moves the arm there.
+        # Zero speed with a position 0.01 rad ahead on S1: the position part alone moves the arm there.
         cmd = js('velocity', np.zeros(7))
-        cmd.position = [float(x) for x in q0 + np.array([0.02, 0, 0, 0, 0, 0, 0])]
+        cmd.position = [float(x) for x in q0 + np.array([0.01, 0, 0, 0, 0, 0, 0])]
         d.stream = (names.COMMAND_VELOCITY, cmd)
-        d.wait_q(lambda q, v: abs(q[0] - (q0[0] + 0.02)) < 5e-4 and abs(v[0]) < 1e-3, 'S1 servoed to the position')
+        d.wait_q(lambda q, v: abs(q[0] - (q0[0] + 0.01)) < 5e-4 and abs(v[0]) < 1e-3, 'S1 servoed to the position')
         assert d.state().commands_clamped == 0
         # A position far from the arm is not followed: the speed only (zero), counted as clamped.
         far = js('velocity', np.zeros(7))
@@ -172,7 +172,7 @@ def test_position_and_velocity_commands_servo_the_arm_and_bad_positions_are_refu
         d.stream = (names.COMMAND_VELOCITY, far)
         s = d.wait_state(lambda s: s.commands_clamped >= 5, 'far positions counted')
         assert 'followed as a speed only' in s.last_rejection
-        assert abs(d.q()[0] - (q0[0] + 0.02)) < 1e-3  # held where it was, no pull towards q0 + 0.5
+        assert abs(d.q()[0] - (q0[0] + 0.01)) < 1e-3  # held where it was, no pull towards q0 + 0.5
         # A non-finite position refuses the command (counted), and the node lives on.
         bad = js('velocity', np.zeros(7))
         bad.position = [math.nan] * 7

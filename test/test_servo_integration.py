@@ -12,6 +12,7 @@ import threading
 import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped, TwistStamped
+from rclpy.duration import Duration
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Header
 from std_srvs.srv import SetBool
@@ -142,6 +143,16 @@ def test_joint_jog_pose_arm_angle_rate_pause_and_invalid_input():
             return m
 
         publish_until(ros, tw, nan_twist, status, lambda m: m.invalid_commands > refused, 'a NaN refusal')
+        refused = status.last.invalid_commands
+
+        def future_twist():  # stamped by a clock 10 s ahead: it would never time out
+            m = TwistStamped()
+            m.header.stamp = (ros.node.get_clock().now() + Duration(seconds=10.0)).to_msg()
+            m.twist.linear.z = 0.01
+            return m
+
+        publish_until(ros, tw, future_twist, status,
+                      lambda m: m.invalid_commands > refused and 'future' in m.message, 'a future-stamp refusal')
 
         # Joint jog: pa10_e2 at 0.3 rad/s.
         q0 = q_now(js)

@@ -71,6 +71,9 @@ class ControllerConfig:
             cycle never produces a jump).
         velocity_position_tolerance: A position + velocity command whose position is farther than
             this from the arm on some axis is followed as a speed only (counted as clamped) [rad].
+        velocity_position_max_correction: Bound of the position term ``position_gain·(q_ref − q)``
+            of a position + velocity command, per axis [rad/s]: a reference that engages away from
+            the arm (after a stop, a stall of the sender) pulls it back at most this fast.
     """
 
     cycle_period: float = 0.002
@@ -78,7 +81,8 @@ class ControllerConfig:
     limit_margin: float = 0.05
     position_gain: float = 20.0
     max_dt_factor: float = 5.0
-    velocity_position_tolerance: float = 0.05
+    velocity_position_tolerance: float = 0.02
+    velocity_position_max_correction: float = 0.1
 
 
 @dataclasses.dataclass
@@ -552,7 +556,8 @@ class Controller:
             target = self._vel_target
             if np.any(self._vel_ref_axes):
                 err = np.where(self._vel_ref_axes, self._vel_ref_at(now) - q, 0.0)
-                target = target + cfg.position_gain * err
+                bound = cfg.velocity_position_max_correction
+                target = target + np.clip(cfg.position_gain * err, -bound, bound)
             self._vel_out = safety.ramp_towards(self._vel_out, target, self.a_max, dt)
             v = self._vel_out
         else:

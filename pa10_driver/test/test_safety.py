@@ -155,6 +155,22 @@ def test_a_position_far_from_the_arm_is_followed_as_a_speed_only_and_counted():
     assert rig.ctrl.counters.commands_clamped == 101
 
 
+def test_a_reference_engaging_away_from_the_arm_pulls_it_at_most_the_correction_bound():
+    # After a stop the sender's commanded state may lie a little away from the arm; its first
+    # position + velocity command (zero speed) brings the arm there, never faster than the bound.
+    rig = Rig(velocity_position_tolerance=0.02, velocity_position_max_correction=0.1)
+    rig.mode(Mode.VELOCITY)
+    target = rig.q + 0.015
+    peak = 0.0
+    for _ in range(500):
+        rig.ctrl.command_velocity(ALL, np.zeros(7), rig.t, position=target, position_time=rig.t)
+        rig.cycles(1)
+        peak = max(peak, float(np.max(np.abs(rig.cmd.value))))
+    assert peak <= 0.1 + 1e-12
+    np.testing.assert_allclose(rig.q, target, atol=1e-4)
+    assert rig.ctrl.counters.commands_clamped == 0
+
+
 def test_approaching_a_position_limit_scales_the_speed_down_and_never_crosses():
     q0 = MODEL.ready_pose.copy()
     q0[0] = MODEL.q_max[0] - 0.3

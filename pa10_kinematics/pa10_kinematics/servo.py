@@ -166,6 +166,8 @@ class ServoCommand:
 
     def validate(self) -> None:
         """Raise :class:`~pa10_kinematics.errors.InputError` for a malformed command."""
+        if self.kind is not CommandKind.NONE and not math.isfinite(self.stamp):
+            raise InputError(f'stamp must be finite, got {self.stamp!r}')
         if self.frame not in TWIST_FRAMES:
             raise InputError(f'unknown twist frame {self.frame!r}; expected one of {list(TWIST_FRAMES)}')
         tw = self.twist if isinstance(self.twist, np.ndarray) else np.asarray(self.twist, dtype=float)
@@ -277,7 +279,7 @@ class ServoParams:
     pose_linear_tolerance: float = 2e-4
     pose_angular_tolerance: float = 2e-3
     pose_gain: float = 5.0
-    resync_tolerance: float = 0.05
+    resync_tolerance: float = 0.02
     tracking_gain: float = 10.0
     arm_angle_rate_timeout: float = 0.1
     held_arm_angle_singularity_multiplier: float = 2.2
@@ -576,6 +578,8 @@ def _step_fraction(accel: Sequence[float], accel_prev: Sequence[float], a_max: S
     """
     lo, hi = 0.0, 1.0
     for a, ap, am, js in zip(accel, accel_prev, a_max, jerk_step):
+        if not (math.isfinite(a) and math.isfinite(ap)):
+            return 0.0
         if a == 0.0:
             if abs(ap) > js:
                 return 0.0
@@ -815,7 +819,9 @@ class Servo:
             qm = np.asarray(measured, dtype=float)
             if self.q is not None and p.mode == 'normal':
                 self._track = self._commanded_at(now if measured_stamp is None else measured_stamp) - qm
-            if self.q is None or (self._track is not None and np.max(np.abs(self._track)) > p.resync_tolerance):
+            # (written so that a non-finite commanded state, which can never recover, resynchronises too)
+            if (self.q is None or not np.all(np.isfinite(self.q))
+                    or (self._track is not None and not np.max(np.abs(self._track)) <= p.resync_tolerance)):
                 self.reset(qm)
                 self._track = None
             elif p.mode == 'thesis':
@@ -832,7 +838,12 @@ class Servo:
             command.validate()
         except InputError as exc:
             kind, code, message = CommandKind.NONE, ServoCode.INVALID_COMMAND, str(exc)
-        if kind is not CommandKind.NONE and now - command.stamp > p.incoming_command_timeout:
+        if kind is not CommandKind.NONE and command.stamp - now > p.incoming_command_timeout:
+            # From the future by more than the timeout (another clock, or this one stepped back):
+            # its age would never reach the timeout, so a stream that stops would never halt.
+            kind, code, message = (CommandKind.NONE, ServoCode.INVALID_COMMAND,
+                                   f'command stamped {command.stamp - now:.3f} s in the future: halting')
+        elif kind is not CommandKind.NONE and now - command.stamp > p.incoming_command_timeout:
             kind, code, message = CommandKind.NONE, ServoCode.COMMAND_TIMEOUT, 'command timed out: halting'
         psi_rate = command.arm_angle_rate if now - command.arm_angle_rate_stamp <= p.arm_angle_rate_timeout else 0.0
         if kind is CommandKind.NONE and psi_rate != 0.0:

@@ -215,6 +215,25 @@ def test_orientation_holds_through_irregular_cycles():
     assert math.degrees(worst) < 0.005
 
 
+def test_commands_from_the_future_or_with_a_nan_stamp_are_refused_and_halt():
+    # A stamp from another clock (or this one stepped back) would never age past the timeout: a
+    # stream that stopped would drive on. It is refused, as is a NaN stamp, and the arm halts.
+    for stamp_offset in (10.0, math.nan):
+        s = Servo(model=M)
+        q0 = start_pose()
+        s.reset(q0)
+        run(s, twist_cmd([0.0, 0.0, 0.02, 0.0, 0.0, 0.0]), 0.2)
+        outs = []
+        for i in range(1500):  # 3 s: the halt, then the reference's catch-up onto the path's end
+            t = 0.2 + i * DT
+            up = np.array([0.0, 0.0, 0.02, 0.0, 0.0, 0.0])
+            cmd = ServoCommand(kind=CommandKind.TWIST, stamp=t + stamp_offset, twist=up)
+            outs.append(s.step(cmd, t, measured=s.q.copy() if i % 2 else None))
+        assert outs[0].code is ServoCode.INVALID_COMMAND
+        assert np.all(np.isfinite(outs[-1].position)) and not outs[-1].moving
+        assert np.linalg.norm(fk(s.q, M)[:3, 3] - fk(q0, M)[:3, 3]) < 0.02 * 0.2 + 2e-3  # halted near where it was
+
+
 def test_twist_in_flange_frame_is_rotated_into_the_base():
     s = Servo(model=M)
     q0 = start_pose()

@@ -67,8 +67,10 @@ SCHEMA: tuple[Param, ...] = (
           'rad', (0.001, 0.5)),
     Param('position_gain', 20.0, 'position loop gain K_p (speed = qd_ref + K_p (q_ref - q)), also of '
           'position + velocity commands on command/velocity', '1/s', (0.1, 200.0)),
-    Param('velocity_position_tolerance', 0.05, 'a position + velocity command whose position is farther than '
+    Param('velocity_position_tolerance', 0.02, 'a position + velocity command whose position is farther than '
           'this from the arm is followed as a speed only (counted as clamped)', 'rad', (0.001, 1.0)),
+    Param('velocity_position_max_correction', 0.1, 'bound of the position term of a position + velocity command '
+          '(a reference that engages away from the arm pulls it back at most this fast)', 'rad/s', (0.0, 2.0)),
     Param('start_enabled', True, 'release the brakes at start (servo power on)', read_only=True),
     Param('loop_process', True, 'run the servo loop in a process of its own (no interpreter lock shared with '
           'the ROS executor; false: a thread of the driver process)', read_only=True),
@@ -93,7 +95,8 @@ SCHEMA: tuple[Param, ...] = (
     *ARCNET_PARAMS,
 )
 
-_LIVE = ('command_timeout', 'limit_margin', 'position_gain', 'velocity_position_tolerance')
+_LIVE = ('command_timeout', 'limit_margin', 'position_gain', 'velocity_position_tolerance',
+         'velocity_position_max_correction')
 
 
 class DriverNode(Node):
@@ -117,7 +120,8 @@ class DriverNode(Node):
             raise BackendError(f'initial_positions: expected {n} values, got {len(self.cfg["initial_positions"])}')
         ccfg = ControllerConfig(cycle_period=self.cfg['cycle_period'], command_timeout=self.cfg['command_timeout'],
                                 limit_margin=self.cfg['limit_margin'], position_gain=self.cfg['position_gain'],
-                                velocity_position_tolerance=self.cfg['velocity_position_tolerance'])
+                                velocity_position_tolerance=self.cfg['velocity_position_tolerance'],
+                                velocity_position_max_correction=self.cfg['velocity_position_max_correction'])
         spec = LoopSpec(backend=self.cfg['backend'], model_preset=self.cfg['model_preset'],
                         params=dict(self.cfg),
                         controller=ccfg, enabled=self.cfg['start_enabled'], period=self.cfg['cycle_period'],

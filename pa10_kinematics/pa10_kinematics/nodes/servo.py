@@ -194,8 +194,11 @@ class ServoNode(Node):
         # the other's interpreter lock, and a command that finds the servo idle starts its cycle at
         # once, at the loop's priority. This node's own executor keeps the service, the parameters
         # and the driver's mode client.
-        self._input = Node(f'{self.get_name()}_input', namespace=self.get_namespace(), context=self.context,
-                           start_parameter_services=False)
+        # Its name from this node's, whatever the remapping (a global __node rule would otherwise give
+        # both nodes one name); global topic remaps reach it, node-prefixed ones for this node do not.
+        input_name = f'{self.get_name()}_input'
+        self._input = Node(input_name, namespace=self.get_namespace(), context=self.context,
+                           cli_args=['--ros-args', '-r', f'__node:={input_name}'], start_parameter_services=False)
         self._input.create_subscription(TwistStamped, names.SERVO_TWIST, self._on_twist, names.COMMAND_QOS)
         self._input.create_subscription(JointState, names.SERVO_JOINT_JOG, self._on_jog, names.COMMAND_QOS)
         self._input.create_subscription(PoseStamped, names.SERVO_POSE, self._on_pose, names.COMMAND_QOS)
@@ -245,8 +248,20 @@ class ServoNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _stamp(self, header) -> float:
+        """The command's time: its stamp, or the arrival time for a zero stamp.
+
+        Raises:
+            MessageError: a stamp further in the future than ``incoming_command_timeout`` (another
+                clock, or this one stepped back): its age would never reach the timeout.
+        """
         ns = time_to_ns(header.stamp)
-        return self._now() if ns == 0 else ns * 1e-9
+        now = self._now()
+        if ns == 0:
+            return now
+        ahead = ns * 1e-9 - now
+        if ahead > self._cfg['incoming_command_timeout']:
+            raise MessageError(f'stamp {ahead:.3f} s in the future (the sender\'s clock differs from this one)')
+        return ns * 1e-9
 
     def _refuse(self, what: str, reason: str) -> None:
         with self._lock:
@@ -270,21 +285,22 @@ class ServoNode(Node):
             v = twist_to_array(msg.twist)
             if frame.lstrip('/') not in TWIST_FRAMES:
                 raise MessageError(f'unknown frame {frame!r}; expected one of {list(TWIST_FRAMES)}')
+            stamp = self._stamp(msg.header)
         except MessageError as exc:
             self._refuse('twist', str(exc))
             return
-        self._store(ServoCommand(kind=CommandKind.TWIST, stamp=self._stamp(msg.header), twist=v,
-                                 frame=frame.lstrip('/')))
+        self._store(ServoCommand(kind=CommandKind.TWIST, stamp=stamp, twist=v, frame=frame.lstrip('/')))
 
     def _on_jog(self, msg: JointState) -> None:
         try:
             idx, vel = joint_field(msg, 'velocity', self.model.joint_names)
+            stamp = self._stamp(msg.header)
         except MessageError as exc:
             self._refuse('joint_jog', str(exc))
             return
         qd = np.zeros(N_JOINTS)
         qd[idx] = vel
-        self._store(ServoCommand(kind=CommandKind.JOINT_JOG, stamp=self._stamp(msg.header), joint_velocity=qd))
+        self._store(ServoCommand(kind=CommandKind.JOINT_JOG, stamp=stamp, joint_velocity=qd))
 
     def _on_pose(self, msg: PoseStamped) -> None:
         frame = msg.header.frame_id or names.BASE_FRAME
@@ -292,10 +308,11 @@ class ServoNode(Node):
             if frame.lstrip('/') != names.BASE_FRAME:
                 raise MessageError(f'pose must be in {names.BASE_FRAME!r}, got {frame!r}')
             T = pose_to_matrix(msg.pose)
+            stamp = self._stamp(msg.header)
         except MessageError as exc:
             self._refuse('pose', str(exc))
             return
-        self._store(ServoCommand(kind=CommandKind.POSE, stamp=self._stamp(msg.header), pose=T))
+        self._store(ServoCommand(kind=CommandKind.POSE, stamp=stamp, pose=T))
 
     def _on_arm_angle_rate(self, msg: Float64) -> None:
         if not math.isfinite(msg.data):
@@ -334,16 +351,19 @@ class ServoNode(Node):
         refused = set_realtime(priority) if priority > 0 else ''
         if refused:
             self.get_logger().warning(f'servo loop at normal priority: {refused}')
-        self._next_t = self._last_t = self._last_stats = time.monotonic()
+        self._next_t = self._last_t = self._last_stats = self._last_spin = time.monotonic()
         while not self._stop.is_set():
-            delay = self._next_t - time.monotonic()
+            now = time.monotonic()
+            delay = self._next_t - now
             if 0 < delay < INPUT_SPIN_MIN:
                 time.sleep(delay)  # too close to the deadline for a wait on the inputs (it costs ~0.15 ms)
                 continue
-            if delay > 0:
-                # Input callbacks until the deadline (an on-command cycle may move it), then look again.
+            if delay > 0 or now - self._last_spin > self._period:
+                # Input callbacks until the deadline (an on-command cycle may move it), then look again;
+                # a loop behind its schedule still reads its inputs once a period.
+                self._last_spin = now
                 try:
-                    self._input_executor.spin_once(timeout_sec=delay)
+                    self._input_executor.spin_once(timeout_sec=max(delay, 0.0))
                 except ExternalShutdownException:
                     return
                 except Exception as exc:  # noqa: BLE001 - an input callback must never end the loop
