@@ -68,6 +68,8 @@ LINES = {
     'E3c': np.array([0.0, 0.1, 0.1]),
 }
 TRAJECTORIES = ('E3a', 'E3b', 'E3c', 'E3d')
+#: Zero twists the ros transport streams before the path starts [s].
+LEAD_IN = 0.3
 #: SCHED_FIFO priority of the ros transport's twist stream (below the servo loop's 40 and the driver's 50).
 CLIENT_PRIORITY = 30
 #: Extra facts of the last run (transport specific), copied into its figures.
@@ -185,7 +187,10 @@ def run_ros(traj: str, psi: float, mode: str, settle: float, model) -> tuple[np.
         ros.wait_for_subscribers(pub, 1, 30.0)
         js.clear()
         clock = ros.node.get_clock()
-        t_start = clock.now().nanoseconds * 1e-9
+        # The path starts after a lead-in of zero twists: the first samples of a best-effort stream
+        # can be lost while the match settles, and a path that starts with them lost starts late
+        # (each lost 2 ms shifts the circle by 0.19 mm, ends a line 0.04 mm short).
+        t_start = clock.now().nanoseconds * 1e-9 + LEAD_IN
         period = 1.0 / RATE
         stop = threading.Event()
 
