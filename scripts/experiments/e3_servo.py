@@ -21,7 +21,8 @@ Transports:
 Figures per run, from the measured joint states (the simulated arm): max and RMS path error [mm]
 (distance of the flange from the path: the line, or the circle), final position error [mm] (from
 the path's end point after settling), orientation drift [deg] (largest angle from the start
-orientation), arm-angle drift [deg] (largest |ψ − ψ0|), peak joint speed as a fraction of its limit.
+orientation while the path runs; and separately after it, during the stop and the settling),
+arm-angle drift [deg] (largest |ψ − ψ0|), peak joint speed as a fraction of its limit.
 
 Writes ``out/experiments/e3/e3_servo_<transport>.json`` and ``.csv``,
 ``docs/figures/e3_path_error_<transport>.png`` and ``docs/figures/e3_arm_angle_<transport>.png``;
@@ -328,7 +329,8 @@ def figures(traj: str, psi: float, t: np.ndarray, q: np.ndarray, qd: np.ndarray,
         'path_error_rms_mm': float(1e3 * math.sqrt(np.mean(err[moving] ** 2))),
         'path_error_max_incl_settle_mm': float(1e3 * err.max()),
         'final_position_error_mm': float(1e3 * np.linalg.norm(p[-1] - path_end(traj))),
-        'orientation_drift_deg': float(ori.max()),
+        'orientation_drift_deg': float(ori[moving].max()),
+        'orientation_drift_stop_deg': float(ori[t > DURATION].max()) if np.any(t > DURATION) else 0.0,
         'arm_angle_drift_deg': float(dpsi.max()),
         'peak_joint_speed_fraction': float(speed.max()),
         'samples': int(len(t)),
