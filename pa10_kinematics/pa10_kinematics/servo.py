@@ -563,6 +563,16 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def future_stamp_error(stamp: float, now: float, timeout: float) -> str:
+    """Why a command stamped ``stamp`` is refused at ``now``, or '' when it is not from the future.
+
+    A stamp more than ``timeout`` ahead (another clock, or this one stepped back) would never age
+    past the command timeout, so a stream that stopped would never halt.
+    """
+    ahead = stamp - now
+    return f'stamp {ahead:.3f} s in the future (the sender\'s clock differs from this one)' if ahead > timeout else ''
+
+
 #: The smallest fraction of a joint-velocity change that :class:`Servo` takes as a uniformly scaled
 #: step instead of handing the change to ruckig (joint by joint, time-optimal, but not along the task).
 UNIFORM_STEP_MIN = 0.5
@@ -838,11 +848,10 @@ class Servo:
             command.validate()
         except InputError as exc:
             kind, code, message = CommandKind.NONE, ServoCode.INVALID_COMMAND, str(exc)
-        if kind is not CommandKind.NONE and command.stamp - now > p.incoming_command_timeout:
-            # From the future by more than the timeout (another clock, or this one stepped back):
-            # its age would never reach the timeout, so a stream that stops would never halt.
-            kind, code, message = (CommandKind.NONE, ServoCode.INVALID_COMMAND,
-                                   f'command stamped {command.stamp - now:.3f} s in the future: halting')
+        future = '' if kind is CommandKind.NONE else future_stamp_error(command.stamp, now,
+                                                                         p.incoming_command_timeout)
+        if future:
+            kind, code, message = CommandKind.NONE, ServoCode.INVALID_COMMAND, f'command {future}: halting'
         elif kind is not CommandKind.NONE and now - command.stamp > p.incoming_command_timeout:
             kind, code, message = CommandKind.NONE, ServoCode.COMMAND_TIMEOUT, 'command timed out: halting'
         psi_rate = command.arm_angle_rate if now - command.arm_angle_rate_stamp <= p.arm_angle_rate_timeout else 0.0

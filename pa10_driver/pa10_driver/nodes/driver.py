@@ -229,31 +229,35 @@ class DriverNode(Node):
         if parsed is not None:
             self._store(method, *parsed, time.monotonic())
 
-    def _on_position(self, msg: JointState) -> None:
+    def _dated(self, msg: JointState, now: float, ahead: bool) -> tuple[float, float]:
+        """``(stamp, t)``: the header stamp [s] (0 when unset) and the monotonic time it stands for.
+
+        A stamped command is dated by its stamp (same-host system clock), so a sample delivered late
+        is placed at its own time, not at its arrival; a stamp from the future is accepted only with
+        ``ahead`` (a position + velocity command is stamped with the time its position is for). An
+        offset beyond ``command_timeout`` (a foreign or wrong clock) falls back to the arrival ``now``.
+        """
         stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        now = time.monotonic()
-        if stamp:
-            # A stamped sample is dated by its stamp (same-host system clock): a sample delivered
-            # late is then placed at its own time, not at its arrival (only within the timeout,
-            # so a foreign or wrong clock falls back to the arrival time).
-            latency = time.time() - stamp
-            if 0.0 <= latency <= self.cfg['command_timeout']:
-                now -= latency
+        if not stamp:
+            return 0.0, now
+        latency = time.time() - stamp
+        lowest = -self.cfg['command_timeout'] if ahead else 0.0
+        return stamp, (now - latency if lowest <= latency <= self.cfg['command_timeout'] else now)
+
+    def _on_position(self, msg: JointState) -> None:
+        stamp, t = self._dated(msg, time.monotonic(), ahead=False)
         parsed = self._parse(msg, 'position')
         if parsed is not None:
-            self._store('command_position', *parsed, now, stamp=stamp)
+            self._store('command_position', *parsed, t, stamp=stamp)
 
     def _on_velocity(self, msg: JointState) -> None:
         if not msg.position:
             self._joint_command(msg, 'velocity', 'command_velocity')
             return
         # Position + velocity (the servo node's command): the arm is servoed to the sender's
-        # commanded state, dated by the stamp (the time the position is for, which may be up to a
-        # timeout ahead of now; same-host clock; otherwise the arrival time).
+        # commanded state, dated by the stamp.
         now = time.monotonic()
-        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        offset = time.time() - stamp if stamp else 0.0
-        t_pos = now - offset if abs(offset) <= self.cfg['command_timeout'] else now
+        _, t_pos = self._dated(msg, now, ahead=True)
         parsed = self._parse(msg, 'velocity')
         if parsed is None:
             return

@@ -47,7 +47,15 @@ from std_msgs.msg import Float64
 from std_srvs.srv import SetBool
 
 from pa10_kinematics.model import N_JOINTS, available_presets, load_model
-from pa10_kinematics.servo import TWIST_FRAMES, CommandKind, Servo, ServoCode, ServoCommand, ServoParams
+from pa10_kinematics.servo import (
+    TWIST_FRAMES,
+    CommandKind,
+    Servo,
+    ServoCode,
+    ServoCommand,
+    ServoParams,
+    future_stamp_error,
+)
 from pa10_msgs_py import names
 from pa10_msgs_py.conversions import (
     MessageError,
@@ -258,9 +266,9 @@ class ServoNode(Node):
         now = self._now()
         if ns == 0:
             return now
-        ahead = ns * 1e-9 - now
-        if ahead > self._cfg['incoming_command_timeout']:
-            raise MessageError(f'stamp {ahead:.3f} s in the future (the sender\'s clock differs from this one)')
+        future = future_stamp_error(ns * 1e-9, now, self._cfg['incoming_command_timeout'])
+        if future:
+            raise MessageError(future)
         return ns * 1e-9
 
     def _refuse(self, what: str, reason: str) -> None:
