@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DriverState.msg"
   "msg/KinematicState.msg"
   "msg/ServoStatus.msg"
+  "msg/TeleopStatus.msg"
   "srv/InverseDynamics.srv"
   "srv/SetMode.srv"
   "srv/SolveIK.srv"

@@ -24,6 +24,8 @@ setup(
     entry_points={
         'console_scripts': [
             'omni_sim = pa10_teleop.nodes.omni_sim:main',
+            'omni_bridge = pa10_teleop.nodes.omni_bridge:main',
+            'key_teleop = pa10_teleop.nodes.key_teleop:main',
         ],
     },
 )

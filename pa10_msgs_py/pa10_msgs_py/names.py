@@ -77,7 +77,34 @@ OMNI_MEASURED_JS = 'omni/measured_js'
 OMNI_BUTTON1 = 'omni/button1'
 OMNI_BUTTON2 = 'omni/button2'
 OMNI_SERVO_CF = 'omni/servo_cf'
+OMNI_OPERATING_STATE = 'omni/operating_state'
 OMNI_BASE_FRAME = 'omni_base'
+#: The topics of each Omni driver family (the bridge's input profiles, the simulator's output
+#: profiles; docs/phantom_omni.md): pose (PoseStamped), twist (TwistStamped, '' = none), joints
+#: (JointState), buttons (one sensor_msgs/Joy per button with one message per edge, or one Joy that
+#: carries both), force (WrenchStamped, the standard-message mirror where the family has its own
+#: type), extra (a status Joy: omni_msgs state flags, geomagic_control joy).
+OMNI_PROFILE_TOPICS: dict[str, dict] = {
+    'crtk': {'pose': OMNI_MEASURED_CP, 'twist': OMNI_MEASURED_CV, 'joints': OMNI_MEASURED_JS,
+             'buttons': (OMNI_BUTTON1, OMNI_BUTTON2), 'force': OMNI_SERVO_CF, 'extra': ''},
+    'saw': {'pose': 'arm/measured_cp', 'twist': 'arm/measured_cv', 'joints': 'arm/measured_js',
+            'buttons': ('arm/button1', 'arm/button2'), 'force': 'arm/servo_cf', 'extra': ''},
+    'omni_msgs': {'pose': 'phantom/pose', 'twist': 'phantom/twist', 'joints': 'phantom/joint_states',
+                  'buttons': ('phantom/button_joy',), 'force': 'phantom/force_feedback_wrench',
+                  'extra': 'phantom/state_flags'},
+    'geomagic_control': {'pose': 'Geomagic/pose', 'twist': '', 'joints': 'Geomagic/joint_states',
+                         'buttons': ('Geomagic/button',), 'force': 'Geomagic/force_feedback_wrench',
+                         'extra': 'Geomagic/joy'},
+}
+#: sawSensablePhantom's button topics after its 2025 rename (front = button 1, back = button 2).
+SAW_RENAMED_BUTTONS = ('arm/front', 'arm/back')
+#: The simulator's own topics and services: the force its motors apply, and the start of its script.
+OMNI_SIM_APPLIED_FORCE = 'omni_sim/applied_force'
+OMNI_SIM_START = 'omni_sim/start'
+#: The teleop bridge: its status, engage/disengage (std_srvs/SetBool) and reset of FAULT (std_srvs/Trigger).
+TELEOP_STATUS = 'teleop/status'
+TELEOP_ENGAGE = 'teleop/engage'
+TELEOP_RESET = 'teleop/reset'
 
 # --- QoS ---------------------------------------------------------------------------------------
 

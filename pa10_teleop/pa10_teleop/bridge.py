@@ -130,10 +130,9 @@ class Command:
 
 @dataclasses.dataclass
 class StepOutput:
-    """What one loop step produces."""
+    """What one loop step produces (the force comes from :meth:`Bridge.force_step`)."""
 
     command: Command | None
-    force: np.ndarray
     state: TeleopState
     reason: str
     changed: bool
@@ -332,15 +331,16 @@ class Bridge:
             self.fresh = False
             s = self._filter(self.last)
             command = self._command(s, now) or command
-        force = self._force(now)
         self._logs = []
-        return StepOutput(command, force, self.state, self.reason, self._changed, logs)
+        return StepOutput(command, self.state, self.reason, self._changed, logs)
 
     def _filter(self, s: DeviceSample) -> DeviceSample:
         if self.discontinuity:
             self.filter.reset()
+        prev = self.filtered
         p, R = self.filter(s.stamp, s.p, s.R)
-        self.filtered = DeviceSample(s.stamp, p, R, s.v)
+        v = np.zeros(3) if prev is None or self.discontinuity else (p - prev.p) / max(s.stamp - prev.stamp, 1e-4)
+        self.filtered = DeviceSample(s.stamp, p, R, v)
         if self.discontinuity and self.state is TeleopState.ENGAGED and self.cmd_T is not None:
             self._latch(self.filtered, self.cmd_T)  # the device jumped: re-latch so the robot does not
         self.discontinuity = False
@@ -542,7 +542,8 @@ class Bridge:
         return rate
 
     # ------------------------------------------------------------------ force
-    def _force(self, now: float) -> np.ndarray:
+    def force_step(self, now: float) -> np.ndarray:
+        """The force for the device now (3,) [N] in omni_base; call it at ``force_rate``."""
         p, st = self.p, self.state
         s = self.filtered
         if not p.force_feedback or s is None or st in (TeleopState.DISABLED, TeleopState.FAULT, TeleopState.ALIGNING):

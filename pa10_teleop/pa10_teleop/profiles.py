@@ -23,15 +23,10 @@ OMNI_MSGS_ORIENTATION_CORRECTION = rot_z(-0.5 * np.pi)
 
 @dataclasses.dataclass(frozen=True)
 class Profile:
-    """One driver family's interface.
+    """One driver family's conventions (its topic names are in ``pa10_msgs_py.names.OMNI_PROFILE_TOPICS``).
 
     Attributes:
         name: ``crtk``, ``saw``, ``omni_msgs`` or ``geomagic_control``.
-        pose_topic, twist_topic, joints_topic: Stylus pose (PoseStamped), velocity (TwistStamped;
-            '' when the family has none), joint states.
-        button_topics: One ``sensor_msgs/Joy`` topic per button (one message per edge,
-            ``buttons=[state]``), or a single topic carrying ``buttons=[button1, button2]``.
-        force_topic: The force input (``geometry_msgs/WrenchStamped``, N).
         frame_id: ``header.frame_id`` of the pose.
         axes: ``R_profile←base`` (3, 3).
         length_unit: Metres per published length unit (1e-3 for mm).
@@ -39,46 +34,27 @@ class Profile:
         rate: The driver's publish rate [Hz].
         sample_stamps: True when stamps are the servo sample time, false when they are the
             publish time.
-        joints_family: Convention of the joint states (``saw``, ``omni_msgs``, ``geomagic_control``).
+        force_frame: ``header.frame_id`` of the force for the device (its axes are ``axes``).
     """
 
     name: str
-    pose_topic: str
-    twist_topic: str
-    joints_topic: str
-    button_topics: tuple[str, ...]
-    force_topic: str
     frame_id: str
     axes: np.ndarray
     length_unit: float
     velocity_unit: float
     rate: float
     sample_stamps: bool
-    joints_family: str
-
-    @property
-    def combined_buttons(self) -> bool:
-        """True when one Joy carries both buttons."""
-        return len(self.button_topics) == 1
+    force_frame: str
 
 
 _HD = C_BASE_HD.T
 _DRV = R_BASE_DRV.T
 PROFILES: dict[str, Profile] = {
-    'crtk': Profile('crtk', 'omni/measured_cp', 'omni/measured_cv', 'omni/measured_js',
-                    ('omni/button1', 'omni/button2'), 'omni/servo_cf', 'omni_base', np.eye(3), 1.0, 1.0,
-                    500.0, True, 'crtk'),
-    'saw': Profile('saw', 'arm/measured_cp', 'arm/measured_cv', 'arm/measured_js', ('arm/button1', 'arm/button2'),
-                   'arm/servo_cf', 'base', _HD, 1.0, 1.0, 500.0, True, 'saw'),
-    'omni_msgs': Profile('omni_msgs', 'phantom/pose', 'phantom/twist', 'phantom/joint_states',
-                         ('phantom/button_joy',), 'phantom/force_feedback_wrench', 'map', _DRV, 1.0, 1e-3,
-                         1000.0, False, 'omni_msgs'),
-    'geomagic_control': Profile('geomagic_control', 'Geomagic/pose', '', 'Geomagic/joint_states',
-                                ('Geomagic/button',), 'Geomagic/force_feedback_wrench', 'world', _HD, 1e-3, 1e-3,
-                                100.0, False, 'geomagic_control'),
+    'crtk': Profile('crtk', 'omni_base', np.eye(3), 1.0, 1.0, 500.0, True, 'omni_base'),
+    'saw': Profile('saw', 'base', _HD, 1.0, 1.0, 500.0, True, 'omni_hd'),
+    'omni_msgs': Profile('omni_msgs', 'map', _DRV, 1.0, 1e-3, 1000.0, False, 'omni_drv'),
+    'geomagic_control': Profile('geomagic_control', 'world', _HD, 1e-3, 1e-3, 100.0, False, 'omni_hd'),
 }
-#: saw's button interfaces after their 2025 rename (front = button 1, back = button 2).
-SAW_RENAMED_BUTTONS = ('arm/front', 'arm/back')
 
 
 def profile(name: str) -> Profile:

@@ -44,7 +44,7 @@ class Rig:
                 self.commands.append(out.command)
                 if out.command.kind == 'pose':
                     self.T = out.command.T.copy()
-            self.forces.append(out.force)
+            self.forces.append(self.b.force_step(self.t))
             self.states.append(out.state)
         return self.b.state
 
@@ -274,10 +274,11 @@ def test_tracking_force_pulls_toward_a_robot_that_stopped():
         r.p = r.p + np.array([0.0, 0.02, 0.0]) * DT
         r.b.robot(stuck, 0.5, r.t)
         r.b.sample(DeviceSample(r.t, r.p.copy(), np.eye(3), np.zeros(3)), r.t)
-        out = r.b.step(r.t)
-    assert out.force[1] < 0  # pulled back against the motion (+y)
+        r.b.step(r.t)
+        force = r.b.force_step(r.t)
+    assert force[1] < 0  # pulled back against the motion (+y)
     # 4 mm of device motion that the robot did not follow: 50 N/m x 4 mm
-    assert abs(out.force[1]) == pytest.approx(50.0 * 0.004, rel=0.01)
+    assert abs(force[1]) == pytest.approx(50.0 * 0.004, rel=0.01)
 
 
 def test_force_is_zero_when_disabled_and_ramps_in():
