@@ -20,6 +20,8 @@ string output
 # Stamp of the last accepted device sample; age of it when this status was made [s].
 builtin_interfaces/Time last_sample_stamp
 float64 sample_age
+# The device position the bridge reads (filtered, omni_base, m): every input profile gives the same.
+geometry_msgs/Point device_position
 # Debounced button states (button1 = grey/front, button2 = white/back) and stuck flags.
 bool button1
 bool button2

@@ -140,7 +140,11 @@ class StepOutput:
 
 
 class Button:
-    """A debounced button: a raw state becomes the stable state after ``debounce`` s unchanged."""
+    """A debounced button: a raw state becomes the stable state after ``debounce`` s unchanged.
+
+    Every driver family publishes its buttons on change, so a button starts released: a press
+    that happened before the bridge subscribed is never seen (and never engages).
+    """
 
     def __init__(self, debounce: float) -> None:
         self.debounce = debounce
@@ -148,20 +152,12 @@ class Button:
         self.raw_since = -math.inf
         self.stable = False
         self.pressed_at = math.inf
-        self.eligible = False  # a press that began after a seen release (a button held at start is not)
-        self.seen = False
         self.chord = False
         self.fired = False
         self.stuck = False
 
     def set_raw(self, state: bool, now: float) -> None:
         """A raw state from the device."""
-        if not self.seen:
-            self.seen = True
-            self.stable = self.raw = state
-            self.raw_since = now
-            self.pressed_at = now if state else math.inf
-            return
         if state != self.raw:
             self.raw, self.raw_since = state, now
 
@@ -171,7 +167,7 @@ class Button:
             return ''
         self.stable = self.raw
         if self.stable:
-            self.pressed_at, self.eligible, self.chord, self.fired = now, True, False, False
+            self.pressed_at, self.chord, self.fired = now, False, False
             return 'press'
         self.pressed_at, self.stuck = math.inf, False
         return 'release'
@@ -403,7 +399,7 @@ class Bridge:
             req, self.engage_request = self.engage_request, None
             return req
         b = self.buttons[self.p.engage_button]
-        if not b.eligible or b.chord or b.fired or b.stuck:
+        if b.chord or b.fired or b.stuck:
             return False
         if b.held_for(now) >= self.p.engage_hold:
             b.fired = True
@@ -435,12 +431,12 @@ class Bridge:
             return 'disengage requested'
         self.engage_request = None
         b = self.buttons[p.engage_button]
+        if b.stuck:  # it can no longer disengage (toggle) or let go (deadman)
+            return f'engage button {p.engage_button} stuck'
         if p.engage_mode == 'hold':
             if not b.stable:
                 return f'deadman (button {p.engage_button}) released'
-            if b.stuck:
-                return f'deadman (button {p.engage_button}) stuck'
-        elif b.eligible and not b.chord and not b.fired and not b.stuck and b.held_for(now) >= p.engage_hold:
+        elif not b.chord and not b.fired and b.held_for(now) >= p.engage_hold:
             b.fired = True
             return f'engage button {p.engage_button} toggled off'
         if self.filtered is not None:

@@ -138,9 +138,13 @@ class ClutchRatchetScript(Script):
     move_time: float = 2.0
     strokes: int = 3
     engage_at: float = 0.5
-    #: Start of the first stroke, and the cycle: out, settle, clutch, back, settle, release.
+    #: Start of the first stroke.
     first: float = 1.5
-    cycle: float = 5.2
+
+    @property
+    def cycle(self) -> float:
+        """One stroke: out, 0.2 s, clutch, 0.3 s, back, 0.3 s, release, 0.4 s [s]."""
+        return 2.0 * self.move_time + 1.2
 
     @property
     def duration(self) -> float:  # type: ignore[override]
@@ -157,7 +161,7 @@ class ClutchRatchetScript(Script):
         if t < self.first or t >= self.duration:
             return p
         _, u = self._phase(t)
-        back = u - (self.move_time + 0.5)
+        back = u - (self.move_time + 0.5)  # the return starts 0.3 s after the clutch
         p[0] += self.stroke * (min_jerk(u / self.move_time) - min_jerk(back / self.move_time))
         return p
 
@@ -168,7 +172,7 @@ class ClutchRatchetScript(Script):
             b2 = True
         if self.first <= t < self.duration:
             _, u = self._phase(t)
-            if self.move_time + 0.2 <= u < 2.0 * self.move_time + 0.8:
+            if self.move_time + 0.2 <= u < 2.0 * self.move_time + 0.8:  # released 0.4 s before the next
                 b1 = True
         return b1, b2
 

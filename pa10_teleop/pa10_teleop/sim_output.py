@@ -25,12 +25,46 @@ FAULTS = ('none', 'encoders_zero', 'uncalibrated', 'stream_stop', 'dropout', 'na
 
 
 @dataclasses.dataclass(frozen=True)
+class Fault:
+    """One injected fault: ``name`` (one of :data:`FAULTS`) from script time ``time`` [s] for
+    ``duration`` [s] (0: until the end; for ``nan_sample``, ``glitch`` and ``duplicate_stamp`` one sample)."""
+
+    name: str
+    time: float = 0.0
+    duration: float = 0.0
+
+    def active(self, t: float) -> bool:
+        """The fault is active at script time ``t``."""
+        return t >= self.time and (self.duration <= 0.0 or t < self.time + self.duration)
+
+
+def parse_faults(items: list[str]) -> tuple[Fault, ...]:
+    """``['glitch@2', 'stream_stop@5+0.3']`` → faults (``name@time+duration``, duration optional).
+
+    Raises:
+        ValueError: a malformed item or an unknown fault (the message lists the known ones).
+    """
+    out = []
+    for item in items:
+        if not item or item == 'none':
+            continue
+        name, _, when = item.partition('@')
+        t, _, d = when.partition('+')
+        if name not in FAULTS:
+            raise ValueError(f'faults: unknown fault {name!r}; known: {list(FAULTS)}')
+        try:
+            out.append(Fault(name, float(t or 0.0), float(d or 0.0)))
+        except ValueError:
+            raise ValueError(f'faults: {item!r} is not "name@time+duration"') from None
+    return tuple(out)
+
+
+@dataclasses.dataclass(frozen=True)
 class SimConfig:
     """Output options (the node's parameters).
 
     Attributes:
-        fault: One of :data:`FAULTS`, from ``fault_time`` [s of script time] for ``fault_duration`` [s]
-            (0: until the end; for ``nan_sample``, ``glitch`` and ``duplicate_stamp`` one sample).
+        faults: The injected faults.
         fault_button: The button ``button_stuck`` holds down.
         glitch_probability: Per sample, a one-sample jump of 10-50 mm on one axis.
         bounce: 1-3 extra toggles at every button edge.
@@ -40,9 +74,7 @@ class SimConfig:
         seed: Random seed.
     """
 
-    fault: str = 'none'
-    fault_time: float = 0.0
-    fault_duration: float = 0.0
+    faults: tuple[Fault, ...] = ()
     fault_button: int = 2
     glitch_probability: float = 0.0
     bounce: bool = False
@@ -82,8 +114,6 @@ class SimOutput:
     """Per-profile publication with faults (module docstring)."""
 
     def __init__(self, prof: Profile, cfg: SimConfig, geometry: OmniGeometry) -> None:
-        if cfg.fault not in FAULTS:
-            raise ValueError(f'fault: {cfg.fault!r} is not one of {list(FAULTS)}')
         self.prof, self.cfg, self.geo = prof, cfg, geometry
         self.rng = random.Random(cfg.seed + 17)
         self.buttons = (False, False)
@@ -91,39 +121,39 @@ class SimOutput:
         self.R_prev: np.ndarray | None = None
         self.t_prev = 0.0
         self.last_position: np.ndarray | None = None
-        self.one_shot_done = False
-        self.homed = cfg.fault != 'uncalibrated'
+        self.done: set[Fault] = set()
+        self.homed = not any(f.name == 'uncalibrated' for f in cfg.faults)
 
-    def fault_active(self, t: float) -> bool:
-        """The configured fault is active at script time ``t``."""
-        c = self.cfg
-        if c.fault == 'none' or t < c.fault_time:
-            return False
-        return c.fault_duration <= 0.0 or t < c.fault_time + c.fault_duration
+    def fault_active(self, t: float, name: str) -> bool:
+        """A fault called ``name`` is active at script time ``t``."""
+        return any(f.name == name and f.active(t) for f in self.cfg.faults)
 
     def publishing(self, t: float) -> bool:
         """False while ``stream_stop`` or ``dropout`` holds the stream."""
-        return not (self.cfg.fault in ('stream_stop', 'dropout') and self.fault_active(t))
+        return not (self.fault_active(t, 'stream_stop') or self.fault_active(t, 'dropout'))
 
     def encoders_zero(self, t: float) -> bool:
         """``encoders_zero`` is active (the device model reads its actuated joints as zero)."""
-        return self.cfg.fault == 'encoders_zero' and self.fault_active(t)
+        return self.fault_active(t, 'encoders_zero')
 
-    def _one_shot(self, t: float, fault: str) -> bool:
-        if self.cfg.fault != fault or t < self.cfg.fault_time:
-            return False
-        if self.cfg.fault_duration > 0:
-            return self.fault_active(t)
-        if self.one_shot_done:
-            return False
-        self.one_shot_done = True
-        return True
+    def _one_shot(self, t: float, name: str) -> bool:
+        """A one-sample fault fires once at its time (or every sample of its duration)."""
+        for f in self.cfg.faults:
+            if f.name != name or t < f.time:
+                continue
+            if f.duration > 0:
+                if f.active(t):
+                    return True
+            elif f not in self.done:
+                self.done.add(f)
+                return True
+        return False
 
     def _button_events(self, t: float, b: tuple[bool, bool]) -> list:
         """Events for a change of the held buttons: ``(i, state)`` per button, or ``(0, (b1, b2))`` on a
         combined topic; with ``bounce``, the change flickers 1-3 times before it settles."""
         c = self.cfg
-        if c.fault == 'button_stuck' and self.fault_active(t):
+        if self.fault_active(t, 'button_stuck'):
             b = (True, b[1]) if c.fault_button == 1 else (b[0], True)
         if b == self.buttons:
             return []
@@ -157,7 +187,7 @@ class SimOutput:
         if self.rng.random() < self.cfg.glitch_probability or self._one_shot(t, 'glitch'):
             p[self.rng.randrange(3)] += self.rng.choice((-1.0, 1.0)) * self.rng.uniform(0.010, 0.050)
         unit = 1e3 if prof.name == 'omni_msgs' and self.cfg.omni_msgs_units_m else None
-        if self.cfg.fault == 'millimetres' and self.fault_active(t):
+        if self.fault_active(t, 'millimetres'):
             unit = prof.length_unit * 1e-3
         pos, rot = to_profile(prof, p, r.rotation, unit)
         if prof.name == 'geomagic_control' and self.last_position is not None \

@@ -175,14 +175,19 @@ def test_millimetres_as_metres_are_refused_and_fault():
     assert r.commands == []
 
 
-def test_a_button_held_at_start_or_with_the_other_never_engages():
-    r = Rig()
-    r.buttons[1] = True
+def test_a_press_with_the_other_button_never_engages_and_a_stuck_engage_button_disengages():
+    r = Rig(button_stuck_time=1.0)
+    r.run(0.1)
+    r.buttons = [True, True]  # the legacy lock chord
     r.run(1.0)
     assert r.b.state is TeleopState.DISABLED
     r.buttons = [False, False]
     r.run(0.1)
-    r.buttons = [True, True]  # the legacy lock chord
+    r.buttons[1] = True  # engages after 0.3 s, then stays down
+    r.run(0.5)
+    assert r.b.state is TeleopState.ENGAGED
+    r.run(1.0)
+    assert r.b.state is TeleopState.DISABLED and 'stuck' in r.b.reason
     r.run(1.0)
     assert r.b.state is TeleopState.DISABLED
 

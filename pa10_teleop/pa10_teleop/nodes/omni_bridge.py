@@ -435,6 +435,8 @@ class OmniBridge(Node):
             if b.last is not None:
                 st.last_sample_stamp = ns_to_time(int(b.last.stamp * 1e9))
                 st.sample_age = now - b.last.stamp
+            if b.filtered is not None:
+                st.device_position.x, st.device_position.y, st.device_position.z = (float(x) for x in b.filtered.p)
             st.button1, st.button2 = b.buttons[1].stable, b.buttons[2].stable
             st.button_stuck = b.buttons[1].stuck or b.buttons[2].stuck
             st.force.x, st.force.y, st.force.z = (float(x) for x in b.force)

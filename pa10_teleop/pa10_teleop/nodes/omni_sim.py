@@ -33,8 +33,8 @@ from pa10_msgs_py.realtime import set_realtime
 from pa10_teleop.omni_device import DeviceParams, OmniDevice
 from pa10_teleop.omni_model import DRIVER_JOINT_NAMES, JOINT_NAMES, OmniGeometry
 from pa10_teleop.profiles import PROFILES, profile, vector_from_profile
-from pa10_teleop.scripted import SCRIPTS, Script, load_replay_csv, make_script
-from pa10_teleop.sim_output import FAULTS, SimConfig, SimOutput
+from pa10_teleop.scripted import SCRIPTS, Script, buttons_at, load_replay_csv, make_script
+from pa10_teleop.sim_output import FAULTS, SimConfig, SimOutput, parse_faults
 
 #: The device's internal sample period [s].
 DEVICE_DT = 0.001
@@ -47,6 +47,8 @@ SCHEMA = (
     Param('script', 'hold', 'scripted operator motion', read_only=True, choices=tuple(sorted(SCRIPTS))),
     Param('autostart', True, 'start the script at once; false: hold its first pose until omni_sim/start',
           read_only=True),
+    Param('lead_in', 0.0, 'the motion starts this long after the script (its presses and faults do not wait)',
+          's', (0.0, 600.0), read_only=True),
     Param('duration', 0.0, 'stop publishing after this script time; 0 = run until stopped', 's', (0.0, 1e6),
           read_only=True),
     Param('centre', [0.0, 0.0, 0.0], 'centre of the scripted motions (omni_base)', 'm', (-0.3, 0.3),
@@ -56,6 +58,7 @@ SCHEMA = (
     Param('turns', 0.0, 'circles drawn before holding the end point (pa10_circle); 0 = forever', '',
           (0.0, 1000.0), read_only=True),
     Param('stroke', 0.060, 'stroke of clutch_ratchet along x', 'm', (0.001, 0.15), read_only=True),
+    Param('stroke_time', 2.0, 'time of one clutch_ratchet stroke', 's', (0.2, 10.0), read_only=True),
     Param('max_speed', 0.05, 'mean speed limit of a freeform move', 'm/s', (0.001, 0.3), read_only=True),
     Param('extent', [0.030, 0.060, 0.050], 'half extents of the freeform waypoint box', 'm', (0.001, 0.3),
           read_only=True),
@@ -63,7 +66,8 @@ SCHEMA = (
           'beyond (the bridge\'s default)', 'm', (0.001, 0.3), read_only=True),
     Param('replay_file', '', 'replay: a CSV of t and 4x4 transforms (omni_base, m), or a bag with '
           'omni/measured_cp', read_only=True),
-    Param('presses', [''], 'scripted button presses "B@T+D": button B (1 or 2) at script time T for D s',
+    Param('presses', [''], 'button presses "B@T+D": button B (1 or 2) at script time T for D s (besides the '
+          'script\'s own)',
           read_only=True),
     Param('seed', 0, 'random seed (noise, gimbal offsets, stalls, freeform waypoints)', '', (0, 2**31 - 1),
           read_only=True),
@@ -86,10 +90,8 @@ SCHEMA = (
           '(stevens)', read_only=True),
     Param('omni_msgs_units', 'mm', 'omni_msgs driver units: mm (pose in m, state in mm) or m (the trap: pose in '
           'km)', read_only=True, choices=('mm', 'm')),
-    Param('fault', 'none', 'injected fault', read_only=True, choices=FAULTS),
-    Param('fault_time', 1.0, 'script time of the fault', 's', (0.0, 1e6), read_only=True),
-    Param('fault_duration', 0.0, 'fault length; 0 = to the end (one sample for nan_sample, glitch, '
-          'duplicate_stamp)', 's', (0.0, 1e6), read_only=True),
+    Param('faults', [''], 'injected faults "name@T+D": from script time T for D s (+D optional: to the end; one '
+          'sample for nan_sample, glitch, duplicate_stamp); names: ' + ', '.join(FAULTS[1:]), read_only=True),
     Param('fault_button', 2, 'the button button_stuck holds down', '', (1, 2), read_only=True),
     Param('force_watchdog', 0.0, 'drop a commanded force older than this; 0 = hold it forever like the real '
           'drivers', 's', (0.0, 10.0), read_only=True),
@@ -159,8 +161,8 @@ class OmniSim(Node):
                                               seed=c['seed'], **noise),
                                  self.script.position(0.0), self.script.rotation(0.0), DEVICE_DT)
         self.output = SimOutput(self.prof, SimConfig(
-            fault=c['fault'], fault_time=c['fault_time'], fault_duration=c['fault_duration'],
-            fault_button=c['fault_button'], glitch_probability=c['glitch_probability'], bounce=c['button_bounce'],
+            faults=parse_faults(c['faults']), fault_button=c['fault_button'],
+            glitch_probability=c['glitch_probability'], bounce=c['button_bounce'],
             omni_msgs_toggle=c['omni_msgs_toggle'], omni_msgs_units_m=c['omni_msgs_units'] == 'm', seed=c['seed']),
             geo)
         self.period = 1.0 / (c['rate'] or self.prof.rate)
@@ -176,18 +178,18 @@ class OmniSim(Node):
         self._thread = threading.Thread(target=self._loop, name='omni-sim-loop', daemon=True)
         self._thread.start()
         self.get_logger().info(f'omni_sim: profile {c["profile"]}, script {c["script"]}, '
-                               f'{1.0 / self.period:.0f} Hz, fault {c["fault"]}')
+                               f'{1.0 / self.period:.0f} Hz, faults {[x for x in c["faults"] if x] or "none"}')
 
     def _make_script(self, c: dict) -> Script:
-        presses = parse_presses(c['presses'])
+        self.presses = parse_presses(c['presses'])
         if c['script'] == 'replay':
             if not c['replay_file']:
                 raise ValueError('script replay needs replay_file')
-            s = load_replay(c['replay_file'])
-            return type(s)(times=s.times, positions=s.positions, rotations=s.rotations, presses=presses)
+            return load_replay(c['replay_file'])
         extent = c['workspace_half_extents'] if c['script'] == 'boundary_probe' else c['extent']
-        return make_script(c['script'], centre=tuple(c['centre']), presses=presses, radius=c['radius'],
-                           period=c['period'], turns=c['turns'], stroke=c['stroke'], max_speed=c['max_speed'],
+        return make_script(c['script'], centre=tuple(c['centre']), radius=c['radius'],
+                           period=c['period'], turns=c['turns'], stroke=c['stroke'], move_time=c['stroke_time'],
+                           max_speed=c['max_speed'],
                            seed=c['seed'], extent=tuple(extent))
 
     def _make_interfaces(self) -> None:
@@ -274,7 +276,8 @@ class OmniSim(Node):
             f, _ = self._force
         self.device.encoders_zero = self.output.encoders_zero(ts)
         self.device.command_force(self._driver_force(f), t_dev)
-        return self.device.step(t_dev, self.script.position(ts), self.script.rotation(ts))
+        tm = max(0.0, ts - self.cfg['lead_in'])
+        return self.device.step(t_dev, self.script.position(tm), self.script.rotation(tm))
 
     def _driver_force(self, f: np.ndarray) -> np.ndarray:
         """What the imitated driver does to a commanded force: omni_msgs adds -1 N·s/m damping, saw caps at 2 N."""
@@ -286,7 +289,9 @@ class OmniSim(Node):
         return f
 
     def _publish(self, ts: float, r, stamp_ns: int, prev_stamp, n: int):
-        fr = self.output.frame(ts, r, self.script.buttons(ts))
+        sb = self.script.buttons(max(0.0, ts - self.cfg['lead_in']))
+        pb = buttons_at(self.presses, ts)
+        fr = self.output.frame(ts, r, (sb[0] or pb[0], sb[1] or pb[1]))
         if fr.duplicate_stamp and prev_stamp is not None:
             stamp_ns = prev_stamp
         stamp = ns_to_time(stamp_ns)
