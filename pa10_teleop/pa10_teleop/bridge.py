@@ -136,6 +136,7 @@ class StepOutput:
     state: TeleopState
     reason: str
     changed: bool
+    transitions: list[str]
     logs: list[str]
 
 
@@ -221,6 +222,7 @@ class Bridge:
         self.force = np.zeros(3)
         self.engaged_at = math.inf
         self._logs: list[str] = []
+        self._transitions_log: list[str] = []
         self._changed = False
         half = np.asarray(params.workspace_half_extents, dtype=float)
         self.ws_centre, self.ws_half = np.asarray(params.workspace_centre, dtype=float), half
@@ -312,13 +314,14 @@ class Bridge:
     def _go(self, state: TeleopState, reason: str, now: float) -> None:
         if state is self.state and reason == self.reason:
             return
-        self._logs.append(f'{self.state.name} -> {state.name}: {reason}')
+        self._transitions_log.append(f'{self.state.name} -> {state.name}: {reason}')
         self.state, self.reason, self.transition_time, self._changed = state, reason, now, True
 
     def step(self, now: float) -> StepOutput:
         """Run one loop step at ``now`` [s]: buttons, transitions, the command for a new sample, the force."""
         self._changed = False
         self._logs = logs = []
+        self._transitions_log = moves = []
         events = {i: b.update(now) for i, b in self.buttons.items()}
         self._check_buttons(now)
         stop = self._transitions(events, now)
@@ -328,7 +331,7 @@ class Bridge:
             s = self._filter(self.last)
             command = self._command(s, now) or command
         self._logs = []
-        return StepOutput(command, self.state, self.reason, self._changed, logs)
+        return StepOutput(command, self.state, self.reason, self._changed, moves, logs)
 
     def _filter(self, s: DeviceSample) -> DeviceSample:
         if self.discontinuity:

@@ -315,8 +315,10 @@ class OmniBridge(Node):
             self._new_sample = False
             out = self.bridge.step(now)
             force = self.bridge.force_step(now) if tick else None
+        for line in out.transitions:
+            self.get_logger().info(line)
         for line in out.logs:
-            self.get_logger().warning(line, throttle_duration_sec=0.5)
+            self.get_logger().warning(line, throttle_duration_sec=1.0)
         if out.command is not None:
             self._send(out.command)
         if sample:
