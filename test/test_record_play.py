@@ -22,7 +22,6 @@ import signal
 import struct
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -211,20 +210,19 @@ class Stamped:
     process's executor latency (the machine is shared; the subscriber side would measure itself)."""
 
     def __init__(self, ros: RosHarness) -> None:
-        self.items: list[tuple[int, int]] = []
-        self._lock = threading.Lock()
-        self.sub = ros.node.create_subscription(JointState, 'joint_states', self._on_message, STATE_RECORD_QOS)
+        self.collector = ros.collect('joint_states', JointState, STATE_RECORD_QOS, with_info=True)
 
-    def _on_message(self, msg: JointState, info) -> None:
-        with self._lock:
-            self.items.append((int(msg.position[0]), info['source_timestamp']))
+    @property
+    def items(self) -> list[tuple[int, int]]:
+        with self.collector._cond:
+            pairs = list(zip(self.collector.messages, self.collector.infos))
+        return [(int(m.position[0]), info['source_timestamp']) for m, info in pairs]
 
     def seqs(self) -> list[int]:
-        with self._lock:
-            return [s for s, _ in self.items]
+        return [s for s, _ in self.items]
 
     def wait_for_count(self, ros: RosHarness, n: int, timeout: float) -> None:
-        ros.wait_until(lambda: len(self.seqs()) >= n, timeout, f'{n} joint_states')
+        self.collector.wait_for_count(n, timeout)
 
 
 def timing_errors(stamped: Stamped, offsets_ms: np.ndarray, rate: float) -> np.ndarray:

@@ -5,8 +5,14 @@ moment SIGINT arrives, while the node's own threads (the driver's servo loop, th
 computed-torque loops) and its timers may still publish; their ``publish`` then fails with
 "publisher's context is invalid" and the process exits 1 on an ordinary Ctrl-C. Here SIGINT and
 SIGTERM only set a flag; the executor is polled with a short timeout, and the teardown runs in the
-order style.md item 4 names while the context is still valid: executor shutdown, node destroyed
-(which stops the node's threads), context shut down.
+order of the ros2 examples (``examples_rclpy_executors/composed.py``) while the context is still
+valid: executor shutdown, node destroyed (which stops the node's threads), context shut down.
+
+The executor is rclpy's ``EventsExecutor`` (:func:`make_executor`): measured on this project's 2-core
+machine, a node that receives a 500 Hz ``JointState`` stream takes 2-4 % of a core on it and 24 % on
+the ``SingleThreadedExecutor``, and a 500 Hz timer that publishes takes 5 % against 29 %. Its
+``spin()`` in rclpy 7.1.6 busy-waits on the clock (a whole core while idle), so it is always driven
+by ``spin_once`` with a timeout, which blocks.
 """
 
 from __future__ import annotations
@@ -17,7 +23,9 @@ import threading
 from collections.abc import Callable, Sequence
 
 import rclpy
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.context import Context
+from rclpy.executors import Executor, ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -34,8 +42,13 @@ STOP_POLL_PERIOD = 0.1
 GIL_SWITCH_INTERVAL = 0.0005
 
 
+def make_executor(context: Context | None = None) -> Executor:
+    """The executor every suite process spins its nodes with (module docstring): drive it with
+    ``spin_once(timeout_sec=...)``, never ``spin()``."""
+    return EventsExecutor(context=context)
+
+
 def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
-             executor_factory: Callable[[], Executor] = SingleThreadedExecutor,
              startup_errors: tuple[type[BaseException], ...] = (ValueError,),
              schema: Sequence[Param] | None = None) -> int:
     """Run one node until SIGINT or SIGTERM and return the process exit status.
@@ -43,7 +56,6 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
     Args:
         make_node: Builds the node (after ``rclpy.init``).
         args: Command-line arguments (``--ros-args ...``); default ``sys.argv``.
-        executor_factory: The executor to spin with.
         startup_errors: Exceptions of ``make_node`` that mean "cannot start with this
             configuration": printed as one line, exit status 1 (anything else propagates).
         schema: The node's parameter table; with ``--params-md`` among the arguments it is
@@ -68,7 +80,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None,
         except startup_errors as exc:
             sys.stderr.write(f'cannot start: {exc}\n')
             return 1
-        executor = executor_factory()
+        executor = make_executor()
         executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=STOP_POLL_PERIOD)

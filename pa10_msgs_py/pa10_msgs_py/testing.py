@@ -38,11 +38,12 @@ from typing import Any
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from pa10_msgs_py.names import STATE_RECORD_QOS
+from pa10_msgs_py.node_main import STOP_POLL_PERIOD, make_executor
 
 #: Base of the TCP ports (127.0.0.1) used to reserve domain ids across processes.
 _DOMAIN_LOCK_PORT_BASE = 38600
@@ -223,6 +224,8 @@ class Collector:
         self.topic = topic
         self.messages: list[Any] = []
         self.receive_times: list[float] = []
+        #: ``rmw`` message infos (``source_timestamp``, ``received_timestamp`` [ns]), with ``with_info``.
+        self.infos: list[dict] = []
         self._keep = keep
         self._cond = threading.Condition()
 
@@ -235,6 +238,13 @@ class Collector:
                 del self.receive_times[0]
             self._cond.notify_all()
 
+    def _on_message_with_info(self, msg: Any, info: dict) -> None:
+        with self._cond:
+            self.infos.append(info)
+            if self._keep is not None and len(self.infos) > self._keep:
+                del self.infos[0]
+        self._on_message(msg)
+
     def snapshot(self) -> list[Any]:
         """A copy of the messages received so far."""
         with self._cond:
@@ -245,6 +255,7 @@ class Collector:
         with self._cond:
             self.messages.clear()
             self.receive_times.clear()
+            self.infos.clear()
 
     @property
     def last(self) -> Any:
@@ -326,9 +337,13 @@ class RosHarness:
         self.nodes: list[Node] = []
         self.domain_id = -1
         self.context: Context | None = None
-        self.executor: SingleThreadedExecutor | None = None
+        self.executor: Executor | None = None
+        self._stopping = threading.Event()
         self.node: Node | None = None
         self._thread: threading.Thread | None = None
+        self._info_node: Node | None = None
+        self._info_executor: SingleThreadedExecutor | None = None
+        self._info_thread: threading.Thread | None = None
         self.log_dir = ''
 
     # --- lifecycle ----------------------------------------------------------------------------
@@ -343,21 +358,38 @@ class RosHarness:
             os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
             self.context = Context()
             rclpy.init(context=self.context, domain_id=self.domain_id)
-            self.executor = SingleThreadedExecutor(context=self.context)
+            self.executor = make_executor(self.context)
             self.node = Node(f'pa10_test_{os.getpid()}_{self.domain_id}', context=self.context)
             self.executor.add_node(self.node)
             self.nodes.append(self.node)
-            self._thread = threading.Thread(target=self._spin, name='pa10-test-executor', daemon=True)
+            self._thread = threading.Thread(target=self._spin, args=(self.executor,), name='pa10-test-executor',
+                                            daemon=True)
             self._thread.start()
         except BaseException:
             self._stack.close()
             raise
         return self
 
-    def _spin(self) -> None:
-        assert self.executor is not None
+    def _spin(self, executor: Executor) -> None:
         with contextlib.suppress(ExternalShutdownException, rclpy.executors.ShutdownException):
-            self.executor.spin()
+            while not self._stopping.is_set() and self.context.ok():
+                executor.spin_once(timeout_sec=STOP_POLL_PERIOD)
+
+    def _info_helper(self) -> Node:
+        """The node for subscriptions whose callbacks take the message info, on an executor of its own.
+
+        rclpy 7.1.6's ``EventsExecutor`` fails in ``spin_once`` (SystemError) on such a callback, so
+        they run on a ``SingleThreadedExecutor`` thread, created on first use.
+        """
+        if self._info_node is None:
+            self._info_executor = SingleThreadedExecutor(context=self.context)
+            self._info_node = Node(f'pa10_test_info_{os.getpid()}_{self.domain_id}', context=self.context)
+            self._info_executor.add_node(self._info_node)
+            self.nodes.append(self._info_node)
+            self._info_thread = threading.Thread(target=self._spin, args=(self._info_executor,),
+                                                 name='pa10-test-info-executor', daemon=True)
+            self._info_thread.start()
+        return self._info_node
 
     def __exit__(self, exc_type, exc, tb) -> None:
         failures = []
@@ -370,21 +402,24 @@ class RosHarness:
         if exc is not None:
             for p in self.processes:
                 sys.stderr.write(p.report() + '\n')
-        if self.executor is not None:
-            self.executor.shutdown(timeout_sec=5.0)
+        self._stopping.set()
+        for thread in (self._thread, self._info_thread):
+            if thread is not None:
+                thread.join(timeout=5.0)
+        for executor in (self.executor, self._info_executor):
+            if executor is not None:
+                executor.shutdown(timeout_sec=5.0)
         for n in self.nodes:
             with contextlib.suppress(Exception):
                 n.destroy_node()
-        if self._thread is not None:
-            self._thread.join(timeout=5.0)
         if self.context is not None:
             rclpy.try_shutdown(context=self.context)
         # Drop the references: a destroyed in-process node must not outlive its test (its native
         # members would otherwise live until interpreter exit).
         self.nodes.clear()
-        self.node = None
-        self.executor = None
-        self._thread = None
+        self.node = self._info_node = None
+        self.executor = self._info_executor = None
+        self._thread = self._info_thread = None
         self._stack.close()
         if failures and exc is None:
             raise AssertionError('process(es) exited with an error:\n' + '\n'.join(failures))
@@ -432,11 +467,20 @@ class RosHarness:
     # --- topics and services ------------------------------------------------------------------
 
     def collect(self, topic: str, msg_type: Any, qos: QoSProfile | int = STATE_RECORD_QOS,
-                keep: int | None = None) -> Collector:
-        """Subscribe to ``topic`` and keep every message (or the newest ``keep``)."""
+                keep: int | None = None, with_info: bool = False) -> Collector:
+        """Subscribe to ``topic`` and keep every message (or the newest ``keep``).
+
+        With ``with_info`` the collector also keeps each message's ``rmw`` info (the publisher's
+        ``source_timestamp`` and the reader's ``received_timestamp``, for timing measured in the
+        middleware rather than in this process).
+        """
         assert self.node is not None
         c = Collector(topic, keep)
-        c.subscription = self.node.create_subscription(msg_type, topic, c._on_message, qos)  # type: ignore[attr-defined]
+        if with_info:
+            sub = self._info_helper().create_subscription(msg_type, topic, c._on_message_with_info, qos)
+        else:
+            sub = self.node.create_subscription(msg_type, topic, c._on_message, qos)
+        c.subscription = sub  # type: ignore[attr-defined]
         return c
 
     def publisher(self, topic: str, msg_type: Any, qos: QoSProfile | int = 10):

@@ -25,7 +25,6 @@ from typing import Any
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -406,19 +405,9 @@ class DriverNode(Node):
         super().destroy_node()
 
 
-def _executor():
-    """The executor of the node: the SingleThreadedExecutor.
-
-    toolchain.md measured ``rclpy.experimental.EventsExecutor`` far better at 500 Hz, but with this
-    node (a busy servo thread beside it) it published no timer output and ignored SIGINT in trials,
-    so the driver stays on the default executor.
-    """
-    return SingleThreadedExecutor()
-
-
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run pa10_driver driver``."""
-    return run_node(DriverNode, args, _executor, startup_errors=(BackendError, ValueError), schema=SCHEMA)
+    return run_node(DriverNode, args, startup_errors=(BackendError, ValueError), schema=SCHEMA)
 
 
 if __name__ == '__main__':
