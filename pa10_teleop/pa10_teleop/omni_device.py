@@ -17,7 +17,7 @@ import random
 
 import numpy as np
 
-from pa10_teleop.omni_model import OmniGeometry, clamp_joints, fk, fk_position, gimbal_from_rotation, ik_position
+from pa10_teleop.omni_model import OmniGeometry, clamp_arm, clamp_joints, fk, fk_arm, gimbal_from_rotation, ik_arm
 
 #: Third-order Butterworth, 20 Hz at 1 kHz (the omni_msgs drivers' velocity filter): b, a.
 BUTTER_B = (0.2196e-3, 0.6588e-3, 0.6588e-3, 0.2196e-3)
@@ -120,89 +120,118 @@ class ForceGuard:
 
 
 class OmniDevice:
-    """The simulated device: :meth:`step` advances one internal sample (1 ms by default)."""
+    """The simulated device: :meth:`step` advances one internal sample (1 ms by default).
 
-    def __init__(self, p: DeviceParams, p0: np.ndarray, R0: np.ndarray, dt: float = 0.001) -> None:
+    The per-sample physics (hand coupling, force, projection onto the reachable set) is plain float
+    arithmetic; the sensors are read only for the samples that are published (``read``), except the
+    omni_msgs-family velocity filter, which runs on every sample as the drivers' does
+    (``driver_velocity``).
+    """
+
+    def __init__(self, p: DeviceParams, p0: np.ndarray, R0: np.ndarray, dt: float = 0.001,
+                 driver_velocity: bool = False) -> None:
         self.p = p
         self.dt = dt
+        self.driver_velocity = driver_velocity
         self.rng = random.Random(p.seed)
-        q0, _ = self._project(np.asarray(p0, dtype=float), R0)
-        self.q = q0
-        self.pos = fk_position(q0, p.geometry)
-        self.vel = np.zeros(3)
-        self.target_prev = self.pos.copy()
+        geo = p.geometry
+        w, s, e, _ = ik_arm(float(p0[0]), float(p0[1]), float(p0[2]), geo)
+        w, s, e, _ = clamp_arm(w, s, e, geo)
+        self.arm = (w, s, e)
+        self.pos = list(fk_arm(w, s, e, geo))
+        self.vel = [0.0, 0.0, 0.0]
+        self.target_prev = list(self.pos)
         self.guard = ForceGuard(p, dt)
         self.force_cmd = np.zeros(3)
         self.force_time = -math.inf
         self.offset = np.array([self.rng.uniform(-p.gimbal_offset, p.gimbal_offset) for _ in range(3)])
         self.walk = np.zeros(3)
+        self.walk_time = 0.0
         self.encoders_zero = False
-        self.hist = [self.pos.copy()] * 2
-        self.filt_x = [np.zeros(3)] * 3
-        self.filt_y = [np.zeros(3)] * 3
+        self.hist = [tuple(self.pos)] * 2
+        self.filt_x = [(0.0, 0.0, 0.0)] * 3
+        self.filt_y = [(0.0, 0.0, 0.0)] * 3
+        self.driver_vel = (0.0, 0.0, 0.0)
         self.at_limit = False
-
-    def _project(self, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, bool]:
-        qa, reachable = ik_position(p, self.p.geometry)
-        q = np.concatenate([qa, gimbal_from_rotation(qa, R)])
-        qc, limited = clamp_joints(q, self.p.geometry)
-        return qc, limited or not reachable
+        self.applied = np.zeros(3)
 
     def command_force(self, f_base: np.ndarray, t: float) -> None:
         """Store a commanded force (3,) [N] in omni_base; it is held until the next one."""
         self.force_cmd = np.array(f_base, dtype=float)
         self.force_time = t
 
-    def _hand(self, target: np.ndarray, force: np.ndarray) -> None:
+    def _hand(self, target: tuple[float, float, float], force: np.ndarray) -> None:
         """Spring-damper hand coupling plus the motor force, semi-implicit Euler."""
         dt, p = self.dt, self.p
-        v_target = (target - self.target_prev) / dt
-        self.target_prev = target.copy()
+        prev, self.target_prev = self.target_prev, list(target)
         if p.rigid_hand:
-            self.vel = (target - self.pos) / dt
-            self.pos = target.copy()
+            self.vel = [(target[i] - self.pos[i]) / dt for i in range(3)]
+            self.pos = list(target)
             return
-        a = (p.hand_stiffness * (target - self.pos) + p.hand_damping * (v_target - self.vel) + force) / p.mass
-        self.vel = self.vel + dt * a
-        self.pos = self.pos + dt * self.vel
+        k, b, m = p.hand_stiffness, p.hand_damping, p.mass
+        for i in range(3):
+            vt = (target[i] - prev[i]) / dt
+            a = (k * (target[i] - self.pos[i]) + b * (vt - self.vel[i]) + force[i]) / m
+            self.vel[i] += dt * a
+            self.pos[i] += dt * self.vel[i]
 
-    def _sensed_joints(self) -> np.ndarray:
-        """Joint angles as the sensors read them: quantised encoders, noisy offset gimbal."""
-        p = self.p
-        th = np.array([-self.q[0], self.q[1], self.q[1] + self.q[2]])
-        th = np.zeros(3) if self.encoders_zero else np.round(th / p.encoder_step) * p.encoder_step
-        self.walk += np.array([self.rng.gauss(0.0, p.gimbal_walk * math.sqrt(self.dt)) for _ in range(3)])
-        noise = np.array([self.rng.gauss(0.0, p.gimbal_noise) for _ in range(3)])
-        gimbal = self.q[3:] + self.offset + self.walk + noise
-        return np.concatenate([[-th[0], th[1], th[2] - th[1]], gimbal])
+    def _quantised_arm(self) -> tuple[float, float, float]:
+        """The actuated joints as the encoders read them (θ1..θ3 quantised, or zero)."""
+        if self.encoders_zero:
+            return 0.0, 0.0, 0.0
+        q = self.p.encoder_step
+        w, s, e = self.arm
+        t1, t2, t3 = (round(v / q) * q for v in (-w, s, s + e))
+        return -t1, t2, t3 - t2
 
-    def _driver_velocity(self, pos: np.ndarray) -> np.ndarray:
-        """Backward difference over 2 samples, then the 3rd-order Butterworth (per axis)."""
-        raw = (pos - self.hist[0]) / (2.0 * self.dt)
-        self.hist = [self.hist[1], pos.copy()]
+    def _filter_driver_velocity(self) -> None:
+        """Backward difference over 2 samples of the sensed position, then the 3rd-order Butterworth."""
+        pos = fk_arm(*self._quantised_arm(), self.p.geometry)
+        h0, self.hist = self.hist[0], [self.hist[1], pos]
+        raw = tuple((pos[i] - h0[i]) / (2.0 * self.dt) for i in range(3))
         b, a = BUTTER_B, BUTTER_A
-        y = (b[0] * raw + b[1] * self.filt_x[0] + b[2] * self.filt_x[1] + b[3] * self.filt_x[2]
-             - a[1] * self.filt_y[0] - a[2] * self.filt_y[1] - a[3] * self.filt_y[2])
-        self.filt_x = [raw, self.filt_x[0], self.filt_x[1]]
-        self.filt_y = [y, self.filt_y[0], self.filt_y[1]]
-        return y
+        x, y = self.filt_x, self.filt_y
+        out = tuple(b[0] * raw[i] + b[1] * x[0][i] + b[2] * x[1][i] + b[3] * x[2][i]
+                    - a[1] * y[0][i] - a[2] * y[1][i] - a[3] * y[2][i] for i in range(3))
+        self.filt_x = [raw, x[0], x[1]]
+        self.filt_y = [out, y[0], y[1]]
+        self.driver_vel = out
 
-    def step(self, t: float, target_p: np.ndarray, target_R: np.ndarray) -> Reading:
-        """Advance one sample to time ``t`` [s] toward the hand's target pose; return the sensor reading."""
-        p = self.p
+    def step(self, t: float, target_p, target_R: np.ndarray | None = None, read: bool = True) -> Reading | None:
+        """Advance one sample to time ``t`` [s] toward the hand's target; return the sensor reading
+        (``read``; it needs ``target_R``, the orientation the hand gives the stylus) or None."""
+        p, geo = self.p, self.p.geometry
         f_cmd = self.force_cmd
         if p.force_watchdog > 0 and t - self.force_time > p.force_watchdog:
             f_cmd = np.zeros(3)
-        force = self.guard.apply(f_cmd, self.dt)
-        self._hand(np.asarray(target_p, dtype=float), force)
-        q, self.at_limit = self._project(self.pos, target_R)
+        self.applied = self.guard.apply(f_cmd, self.dt)
+        self._hand((float(target_p[0]), float(target_p[1]), float(target_p[2])), self.applied)
+        w, s, e, reachable = ik_arm(self.pos[0], self.pos[1], self.pos[2], geo)
+        w, s, e, clamped = clamp_arm(w, s, e, geo)
+        self.arm = (w, s, e)
+        self.at_limit = clamped or not reachable
         if self.at_limit:  # a joint stop or the end of reach: the stylus stays on the reachable set
-            projected = fk_position(q, p.geometry)
-            self.vel = np.zeros(3) if p.rigid_hand else self.vel * 0.0
-            self.pos = projected
-        self.q = q
-        qs = self._sensed_joints()
-        pos, R = fk(qs, p.geometry)
-        v = self.vel + np.array([self.rng.gauss(0.0, p.velocity_noise) for _ in range(3)])
-        return Reading(t, qs, pos, R, v, self._driver_velocity(pos), force, self.guard.exceeded, self.guard.warm,
-                       self.at_limit)
+            self.pos = list(fk_arm(w, s, e, geo))
+            self.vel = [0.0, 0.0, 0.0]
+        if self.driver_velocity:
+            self._filter_driver_velocity()
+        return self.read(t, target_R) if read else None
+
+    def read(self, t: float, target_R: np.ndarray) -> Reading:
+        """The sensors now: quantised encoders, the gimbal (following the hand's orientation within
+        its ranges) with offset, random walk and noise; the pose by the device's FK."""
+        p, geo = self.p, self.p.geometry
+        arm = np.array(self.arm)
+        gimbal = gimbal_from_rotation(arm, target_R)
+        q_true, _ = clamp_joints(np.concatenate([arm, gimbal]), geo)
+        elapsed, self.walk_time = t - self.walk_time, t
+        if p.gimbal_walk > 0 and elapsed > 0:
+            self.walk += np.array([self.rng.gauss(0.0, p.gimbal_walk * math.sqrt(elapsed)) for _ in range(3)])
+        noise = np.array([self.rng.gauss(0.0, p.gimbal_noise) for _ in range(3)]) if p.gimbal_noise > 0 else 0.0
+        qs = np.concatenate([self._quantised_arm(), q_true[3:] + self.offset + self.walk + noise])
+        pos, R = fk(qs, geo)
+        v = np.array(self.vel)
+        if p.velocity_noise > 0:
+            v = v + np.array([self.rng.gauss(0.0, p.velocity_noise) for _ in range(3)])
+        return Reading(t, qs, pos, R, v, np.array(self.driver_vel), self.applied, self.guard.exceeded,
+                       self.guard.warm, self.at_limit)

@@ -17,6 +17,7 @@ Units: m, rad, N.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -81,6 +82,11 @@ class OmniGeometry:
         """Shoulder point (waist ∩ shoulder axes) in ``omni_base`` [m], (3,)."""
         return np.array([self.l1, 0.0, self.l2]) + C_BASE_HD @ np.asarray(self.origin_hd)
 
+    @functools.cached_property
+    def _shoulder(self) -> tuple[float, float, float]:
+        x, y, z = self.shoulder_base
+        return float(x), float(y), float(z)
+
 
 def elbow_upper_limit(shoulder: float, geo: OmniGeometry) -> float:
     """Upper elbow limit [rad] at a shoulder angle [rad] (box limit reduced by the coupling)."""
@@ -92,6 +98,14 @@ def elbow_upper_limit(shoulder: float, geo: OmniGeometry) -> float:
     return e0 + f * (e1 - e0)
 
 
+def clamp_arm(w: float, s: float, e: float, geo: OmniGeometry) -> tuple[float, float, float, bool]:
+    """Clamp the actuated joints [rad] into their ranges and the coupling; the last item: clamped."""
+    lo, hi = geo.q_min, geo.q_max
+    wc, sc = min(max(w, lo[0]), hi[0]), min(max(s, lo[1]), hi[1])
+    ec = min(max(e, lo[2]), hi[2], elbow_upper_limit(sc, geo))
+    return wc, sc, ec, (wc != w or sc != s or ec != e)
+
+
 def clamp_joints(q: np.ndarray, geo: OmniGeometry) -> tuple[np.ndarray, bool]:
     """Clamp ``q`` (6,) [rad] into the box ranges and the shoulder-elbow coupling.
 
@@ -99,16 +113,22 @@ def clamp_joints(q: np.ndarray, geo: OmniGeometry) -> tuple[np.ndarray, bool]:
         ``(q_clamped, at_limit)``.
     """
     qc = np.clip(np.asarray(q, dtype=float), geo.q_min, geo.q_max)
-    qc[2] = min(qc[2], elbow_upper_limit(qc[1], geo))
-    return qc, bool(np.any(np.abs(qc - q) > 1e-12))
+    w, s, e, arm = clamp_arm(float(q[0]), float(q[1]), float(q[2]), geo)
+    qc[:3] = (w, s, e)
+    return qc, bool(arm or np.any(qc[3:] != q[3:]))
+
+
+def fk_arm(w: float, s: float, e: float, geo: OmniGeometry) -> tuple[float, float, float]:
+    """Gimbal-centre position in ``omni_base`` [m] from the actuated joints [rad] (floats, the 1 kHz path)."""
+    r = geo.l1 * math.cos(s) + geo.l2 * math.sin(s + e)
+    h = geo.l1 * math.sin(s) - geo.l2 * math.cos(s + e)
+    x0, y0, z0 = geo._shoulder
+    return x0 - r * math.cos(w), y0 - r * math.sin(w), z0 + h
 
 
 def fk_position(q: np.ndarray, geo: OmniGeometry) -> np.ndarray:
     """Gimbal-centre position in ``omni_base`` [m], (3,), from the actuated joints ``q[:3]`` [rad]."""
-    w, s, e = float(q[0]), float(q[1]), float(q[2])
-    r = geo.l1 * math.cos(s) + geo.l2 * math.sin(s + e)
-    h = geo.l1 * math.sin(s) - geo.l2 * math.cos(s + e)
-    return geo.shoulder_base + np.array([-r * math.cos(w), -r * math.sin(w), h])
+    return np.array(fk_arm(float(q[0]), float(q[1]), float(q[2]), geo))
 
 
 def fk_rotation(q: np.ndarray) -> np.ndarray:
@@ -121,24 +141,30 @@ def fk(q: np.ndarray, geo: OmniGeometry) -> tuple[np.ndarray, np.ndarray]:
     return fk_position(q, geo), fk_rotation(q)
 
 
-def ik_position(p: np.ndarray, geo: OmniGeometry) -> tuple[np.ndarray, bool]:
-    """Actuated joints (3,) [rad] that put the gimbal centre at ``p`` (omni_base [m]).
+def ik_arm(x: float, y: float, z: float, geo: OmniGeometry) -> tuple[float, float, float, bool]:
+    """Actuated joints [rad] that put the gimbal centre at ``(x, y, z)`` (omni_base [m]).
 
     The principal elbow branch (|elbow| ≤ 90°). An unreachable point is projected: the distance
-    from the shoulder is clamped to the links' range.
+    from the shoulder is clamped to the links' range. The last item: reachable.
+    """
+    x0, y0, z0 = geo._shoulder
+    dx, dy, h = x - x0, y - y0, z - z0
+    r = math.hypot(dx, dy)
+    w = math.atan2(-dy, -dx) if r > 1e-12 else 0.0
+    l1, l2 = geo.l1, geo.l2
+    sin_e = (r * r + h * h - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    e = math.asin(min(1.0, max(-1.0, sin_e)))
+    s = math.atan2(h, r) + math.atan2(l2 * math.cos(e), l1 + l2 * math.sin(e))
+    return w, s, e, -1.0 <= sin_e <= 1.0
+
+
+def ik_position(p: np.ndarray, geo: OmniGeometry) -> tuple[np.ndarray, bool]:
+    """Actuated joints (3,) [rad] that put the gimbal centre at ``p`` (omni_base [m]); see :func:`ik_arm`.
 
     Returns:
         ``(q[:3], reachable)``.
     """
-    d = np.asarray(p, dtype=float) - geo.shoulder_base
-    r = math.hypot(d[0], d[1])
-    w = math.atan2(-d[1], -d[0]) if r > 1e-12 else 0.0
-    h = d[2]
-    l1, l2 = geo.l1, geo.l2
-    sin_e = (r * r + h * h - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    reachable = -1.0 <= sin_e <= 1.0
-    e = math.asin(min(1.0, max(-1.0, sin_e)))
-    s = math.atan2(h, r) + math.atan2(l2 * math.cos(e), l1 + l2 * math.sin(e))
+    w, s, e, reachable = ik_arm(float(p[0]), float(p[1]), float(p[2]), geo)
     return np.array([w, s, e]), reachable
 
 

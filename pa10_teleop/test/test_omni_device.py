@@ -63,7 +63,7 @@ def test_encoders_zero_sticks_the_position_while_the_gimbal_moves():
 
 
 def test_driver_velocity_lags_the_model_velocity():
-    dev = OmniDevice(DeviceParams(rigid_hand=True, velocity_noise=0.0), np.zeros(3), I3)
+    dev = OmniDevice(DeviceParams(rigid_hand=True, velocity_noise=0.0), np.zeros(3), I3, driver_velocity=True)
     vs, vd = [], []
     for i in range(3000):
         t = i * 1e-3

@@ -10,10 +10,10 @@ to the profile's force topic at ``force_rate``; the state on ``teleop/status``
 (``pa10_msgs_py/TeleopStatus``). Services ``teleop/engage`` (std_srvs/SetBool) and ``teleop/reset``
 (std_srvs/Trigger).
 
-The input streams (device, buttons, ``joint_states``, ``servo/status``, ``driver_state``, the IK
-client) are on an input node that the loop thread spins; their callbacks only convert and store
-into the core (:class:`pa10_teleop.bridge.Bridge`), and the loop runs the core after each device
-sample and at every force tick. This node's own executor keeps the services and parameters.
+Callbacks (device, buttons, ``joint_states``, ``servo/status``, ``driver_state``, IK responses)
+convert and store into the core (:class:`pa10_teleop.bridge.Bridge`) and wake the loop
+(:class:`pa10_msgs_py.loop.PeriodicLoop`, SCHED_FIFO ``realtime_priority``), which runs the core
+once per device sample and at least at ``force_rate``, publishing the commands and the force.
 """
 
 from __future__ import annotations
@@ -27,7 +27,6 @@ import time
 import numpy as np
 import rclpy.duration
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64
@@ -45,10 +44,10 @@ from pa10_msgs_py.conversions import (
     pose_to_matrix,
     time_to_ns,
 )
+from pa10_msgs_py.loop import PeriodicLoop
 from pa10_msgs_py.msg import DriverState, ServoStatus, TeleopStatus
 from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
-from pa10_msgs_py.realtime import set_realtime
 from pa10_msgs_py.srv import SetMode, SolveIK
 from pa10_teleop.bridge import Bridge, BridgeParams, Command, DeviceSample, Rejection, TeleopState
 from pa10_teleop.force import ForceParams
@@ -175,24 +174,27 @@ class OmniBridge(Node):
         self._ik_busy = False
         self._ik_pending: Command | None = None
         self._mode_requested = False
-        self._input = Node(f'{self.get_name()}_input', namespace=self.get_namespace(), context=self.context,
-                           cli_args=['--ros-args', '-r', f'__node:={self.get_name()}_input'],
-                           start_parameter_services=False)
+        self._ik_result: tuple[Command, object] | None = None
+        self._next_force = 0.0
+        self._last_status = -math.inf
+        self.process_times: list[float] = []
         self._make_interfaces()
         self.create_service(SetBool, names.TELEOP_ENGAGE, self._on_engage)
         self.create_service(Trigger, names.TELEOP_RESET, self._on_reset)
         self.add_post_set_parameters_callback(self._on_params)
-        self._executor = SingleThreadedExecutor(context=self.context)
-        self._executor.add_node(self._input)
-        self._stop = threading.Event()
-        self.process_times: list[float] = []
-        self._thread = threading.Thread(target=self._loop, name='omni-bridge-loop', daemon=True)
-        self._thread.start()
+        period = 1.0 / c['force_rate']
+        self._loop = PeriodicLoop('omni-bridge', period, self._step, idle_timeout=period,
+                                  realtime_priority=int(c['realtime_priority']), on_error=self._loop_error)
+        self._loop.start()
         self.get_logger().info(f'omni_bridge: input {c["input_profile"]}, mode {c["mode"]}, output '
                                f'{"servo_twist" if c["mode"] == "rate" else c["output"]}')
 
+    def _loop_error(self, exc: BaseException) -> bool:
+        self.get_logger().error(f'bridge cycle failed: {exc!r}', throttle_duration_sec=1.0)
+        return True
+
     def _make_interfaces(self) -> None:
-        n, t = self._input, self.topics
+        n, t = self, self.topics
         n.create_subscription(PoseStamped, t['pose'], self._on_pose, names.COMMAND_QOS)
         if len(t['buttons']) == 1:
             n.create_subscription(Joy, t['buttons'][0], self._on_buttons, names.TRAJECTORY_QOS)
@@ -232,6 +234,8 @@ class OmniBridge(Node):
                 return
             p, R = from_profile(self.prof, T[:3, 3], T[:3, :3])
             self._new_sample = self.bridge.sample(DeviceSample(stamp, p, R), now) or self._new_sample
+        if self._new_sample:
+            self._loop.wake()
 
     def _on_button(self, index: int, msg: Joy) -> None:
         if len(msg.buttons) >= 1:
@@ -273,42 +277,25 @@ class OmniBridge(Node):
                     self.bridge.p = dataclasses.replace(self.bridge.p, arm_angle=float(p.value))
 
     # ------------------------------------------------------------------ the loop
-    def _loop(self) -> None:
-        prio = int(self.cfg['realtime_priority'])
-        refused = set_realtime(prio) if prio > 0 else ''
-        if refused:
-            self.get_logger().warning(f'bridge loop at normal priority: {refused}')
-        period = 1.0 / self.cfg['force_rate']
-        status_period = 1.0 / self.cfg['status_rate']
-        next_tick = time.monotonic() + period
-        last_status = -math.inf
-        while not self._stop.is_set():
-            try:
-                self._executor.spin_once(timeout_sec=max(0.0, next_tick - time.monotonic()))
-            except ExternalShutdownException:
-                return
-            except Exception as exc:  # noqa: BLE001 - an input callback must never end the loop
-                self.get_logger().error(f'bridge input failed: {exc!r}', throttle_duration_sec=1.0)
-            mono = time.monotonic()
-            tick = mono >= next_tick
-            if not (tick or self._new_sample):
-                continue
-            try:
-                changed = self._cycle(tick)
-            except Exception as exc:  # noqa: BLE001 - the loop must survive anything a cycle raises
-                self.get_logger().error(f'bridge cycle failed: {exc!r}', throttle_duration_sec=1.0)
-                changed = False
-            if tick:
-                next_tick = mono + period if mono - next_tick > 5 * period else next_tick + period
-            if changed or (tick and mono - last_status >= status_period):
-                last_status = mono
-                self._publish_status()
+    def _step(self, mono: float) -> bool:
+        """One cycle: after a device sample (woken) or at the force rate. Always idle: the next cycle
+        comes with the next sample, or after one force period."""
+        tick = mono >= self._next_force
+        if tick:
+            period = 1.0 / self.cfg['force_rate']
+            self._next_force = max(self._next_force + period, mono + 0.5 * period)
+        changed = self._cycle(tick)
+        self._ik_output()
+        if changed or (tick and mono - self._last_status >= 1.0 / self.cfg['status_rate']):
+            self._last_status = mono
+            self._publish_status()
+        return False
 
     def _cycle(self, tick: bool) -> bool:
         t0 = time.perf_counter()
         now = self._now()
-        if self._js_new:
-            self._robot_state()
+        if self._js_new and (tick or self.bridge.state is TeleopState.ALIGNING):
+            self._robot_state()  # at the force rate: the tracking force and the engage pose need no more
         with self._lock:
             self.bridge.robot_status(*self._readiness(now))
             sample = self._new_sample
@@ -404,8 +391,15 @@ class OmniBridge(Node):
         fut.add_done_callback(lambda f, c=cmd: self._on_ik(f, c))
 
     def _on_ik(self, fut, cmd: Command) -> None:
+        self._ik_result = (cmd, fut.result())
+        self._loop.wake()
+
+    def _ik_output(self) -> None:
+        """Publish a solve_ik answer (in the loop), then send the newest sample that waited."""
+        if self._ik_result is None:
+            return
+        (cmd, res), self._ik_result = self._ik_result, None
         self._ik_busy = False
-        res = fut.result()
         if res is not None and res.success:
             m = fill_joint_state(JointState(), res.positions, None, None, self.model.joint_names)
             m.header.stamp = ns_to_time(int(round(cmd.stamp * 1e9)))
@@ -456,15 +450,11 @@ class OmniBridge(Node):
         self.status_pub.publish(st)
 
     def destroy_node(self) -> None:
-        """Stop the loop, send three zero forces (the drivers hold the last one), destroy the nodes."""
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=2.0)
+        """Stop the loop, send three zero forces (the drivers hold the last one), destroy the node."""
+        self._loop.stop()
         for _ in range(3):
             self._publish_force(np.zeros(3))
         self.force_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=0.5))
-        self._executor.shutdown(timeout_sec=1.0)
-        self._input.destroy_node()
         super().destroy_node()
 
 

@@ -27,9 +27,9 @@ from std_srvs.srv import Trigger
 
 from pa10_msgs_py import names
 from pa10_msgs_py.conversions import matrix_to_quaternion, ns_to_time
+from pa10_msgs_py.loop import PeriodicLoop
 from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
-from pa10_msgs_py.realtime import set_realtime
 from pa10_teleop.omni_device import DeviceParams, OmniDevice
 from pa10_teleop.omni_model import DRIVER_JOINT_NAMES, JOINT_NAMES, OmniGeometry
 from pa10_teleop.profiles import PROFILES, profile, vector_from_profile
@@ -159,7 +159,8 @@ class OmniSim(Node):
         self.device = OmniDevice(DeviceParams(geometry=geo, rigid_hand=c['rigid_hand'],
                                               hand_stiffness=c['hand_stiffness'], force_watchdog=c['force_watchdog'],
                                               seed=c['seed'], **noise),
-                                 self.script.position(0.0), self.script.rotation(0.0), DEVICE_DT)
+                                 self.script.position(0.0), self.script.rotation(0.0), DEVICE_DT,
+                                 driver_velocity=c['profile'] in ('omni_msgs', 'geomagic_control'))
         self.output = SimOutput(self.prof, SimConfig(
             faults=parse_faults(c['faults']), fault_button=c['fault_button'],
             glitch_probability=c['glitch_probability'], bounce=c['button_bounce'],
@@ -174,9 +175,15 @@ class OmniSim(Node):
         self._started = threading.Event()
         if c['autostart']:
             self._started.set()
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._loop, name='omni-sim-loop', daemon=True)
-        self._thread.start()
+        self._ros_offset = self._clock_offset()
+        self._t0 = time.monotonic()
+        self._t_dev = 0.0  # device time on the 1 kHz grid [s since _t0]
+        self._t_script0: float | None = None
+        self._prev_stamp: int | None = None
+        self._n = 0
+        self._loop = PeriodicLoop('omni-sim', self.period, self._step,
+                                  realtime_priority=int(c['realtime_priority']), on_error=self._loop_error)
+        self._loop.start()
         self.get_logger().info(f'omni_sim: profile {c["profile"]}, script {c["script"]}, '
                                f'{1.0 / self.period:.0f} Hz, faults {[x for x in c["faults"] if x] or "none"}')
 
@@ -219,46 +226,39 @@ class OmniSim(Node):
         return response
 
     # ------------------------------------------------------------------ the loop
-    def _loop(self) -> None:
-        prio = int(self.cfg['realtime_priority'])
-        refused = set_realtime(prio) if prio > 0 else ''
-        if refused:
-            self.get_logger().warning(f'device loop at normal priority: {refused}')
-        ros_offset = self._clock_offset()
-        t0 = time.monotonic()
-        t_script0: float | None = None
-        t_dev = 0.0  # device time on the 1 kHz grid [s since t0]
-        nxt = t0
-        prev_stamp = None
-        n = 0
-        while not self._stop.is_set():
-            nxt += self.period
-            delay = nxt - time.monotonic() + self.rng.gauss(0.0, self.cfg['jitter'])
-            if self.rng.random() < self.cfg['stall_probability']:
-                delay += self.rng.uniform(0.005, 0.020)
-            if delay > 0 and self._stop.wait(delay):
-                return
+    def _step(self, mono: float) -> bool:
+        """One publication: the device's 1 kHz samples up to now, then the newest one published."""
+        jitter = abs(self.rng.gauss(0.0, self.cfg['jitter']))
+        if self.rng.random() < self.cfg['stall_probability']:
+            jitter += self.rng.uniform(0.005, 0.020)  # a non-real-time kernel's stall
+        if jitter > 0:
+            time.sleep(jitter)
             mono = time.monotonic()
-            if mono - nxt > 0.1:
-                nxt = mono  # far behind: restart the schedule
-            if t_script0 is None and self._started.is_set():
-                t_script0 = t_dev
-            reading = None
-            while t_dev + DEVICE_DT <= mono - t0:  # the device's 1 kHz samples up to now
-                t_dev += DEVICE_DT
-                ts = 0.0 if t_script0 is None else t_dev - t_script0
-                reading = self._device_step(t_dev, ts)
-            if reading is None:
-                continue
-            ts = 0.0 if t_script0 is None else t_dev - t_script0
-            if self.cfg['duration'] > 0 and ts >= self.cfg['duration']:
-                continue
-            if self.prof.sample_stamps:  # the device sample's time on the ROS clock
-                sample_ns = ros_offset + int((t0 + t_dev) * 1e9)
-            else:  # the drivers of these families stamp with the publish time
-                sample_ns = self.get_clock().now().nanoseconds
-            prev_stamp = self._publish(ts, reading, sample_ns, prev_stamp, n)
-            n += 1
+        if self._t_script0 is None and self._started.is_set():
+            self._t_script0 = self._t_dev
+        stepped = False
+        while self._t_dev + DEVICE_DT <= mono - self._t0:
+            self._t_dev += DEVICE_DT
+            self._device_step(self._t_dev, self._script_time())
+            stepped = True
+        ts = self._script_time()
+        if not stepped or (self.cfg['duration'] > 0 and ts >= self.cfg['duration']):
+            return True
+        reading = self.device.read(self._t_dev, self.script.rotation(max(0.0, ts - self.cfg['lead_in'])))
+        if self.prof.sample_stamps:  # the device sample's time on the ROS clock
+            stamp_ns = self._ros_offset + int((self._t0 + self._t_dev) * 1e9)
+        else:  # the drivers of these families stamp with the publish time
+            stamp_ns = self.get_clock().now().nanoseconds
+        self._prev_stamp = self._publish(ts, reading, stamp_ns, self._prev_stamp, self._n)
+        self._n += 1
+        return True
+
+    def _script_time(self) -> float:
+        return 0.0 if self._t_script0 is None else self._t_dev - self._t_script0
+
+    def _loop_error(self, exc: BaseException) -> bool:
+        self.get_logger().error(f'device loop failed: {exc!r}', throttle_duration_sec=1.0)
+        return True
 
     def _clock_offset(self) -> int:
         """ROS time minus monotonic time [ns], from the tightest of a few paired readings."""
@@ -271,18 +271,18 @@ class OmniSim(Node):
                 best = (b - a, r - (a + b) // 2)
         return best[1]
 
-    def _device_step(self, t_dev: float, ts: float):
+    def _device_step(self, t_dev: float, ts: float) -> None:
+        """One 1 kHz sample of the device's physics toward the script's target."""
         with self._lock:
             f, _ = self._force
         self.device.encoders_zero = self.output.encoders_zero(ts)
         self.device.command_force(self._driver_force(f), t_dev)
-        tm = max(0.0, ts - self.cfg['lead_in'])
-        return self.device.step(t_dev, self.script.position(tm), self.script.rotation(tm))
+        self.device.step(t_dev, self.script.position(max(0.0, ts - self.cfg['lead_in'])), read=False)
 
     def _driver_force(self, f: np.ndarray) -> np.ndarray:
         """What the imitated driver does to a commanded force: omni_msgs adds -1 N·s/m damping, saw caps at 2 N."""
         if self.prof.name == 'omni_msgs':
-            return f - 1.0 * self.device.vel
+            return f - 1.0 * np.array(self.device.vel)
         if self.prof.name == 'saw':
             n = float(np.linalg.norm(f))
             return f * (2.0 / n) if n > 2.0 else f
@@ -345,9 +345,7 @@ class OmniSim(Node):
 
     def destroy_node(self) -> None:
         """Stop the loop thread, then the node."""
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=2.0)
+        self._loop.stop()
         super().destroy_node()
 
 
