@@ -48,6 +48,7 @@ from pa10_msgs_py.loop import PeriodicLoop
 from pa10_msgs_py.msg import DriverState, ServoStatus, TeleopStatus
 from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
+from pa10_msgs_py.realtime import set_realtime
 from pa10_msgs_py.srv import SetMode, SolveIK
 from pa10_teleop.bridge import Bridge, BridgeParams, Command, DeviceSample, Rejection, TeleopState
 from pa10_teleop.force import ForceParams
@@ -186,6 +187,13 @@ class OmniBridge(Node):
         self._loop = PeriodicLoop('omni-bridge', period, self._step, idle_timeout=period,
                                   realtime_priority=int(c['realtime_priority']), on_error=self._loop_error)
         self._loop.start()
+        # The executor thread (this one) runs the input callbacks and shares the interpreter lock with
+        # the loop: at normal priority, preempted while it holds the lock, it stalled the loop for a
+        # time slice (measured: 50-140 ms gaps in the stream on a loaded machine).
+        prio = int(c['realtime_priority'])
+        refused = set_realtime(prio) if prio > 0 else ''
+        if refused:
+            self.get_logger().warning(f'running at normal priority: {refused}')
         self.get_logger().info(f'omni_bridge: input {c["input_profile"]}, mode {c["mode"]}, output '
                                f'{"servo_twist" if c["mode"] == "rate" else c["output"]}')
 

@@ -30,6 +30,7 @@ from pa10_msgs_py.conversions import matrix_to_quaternion, ns_to_time
 from pa10_msgs_py.loop import PeriodicLoop
 from pa10_msgs_py.node_main import run_node
 from pa10_msgs_py.params import Param, declare, values
+from pa10_msgs_py.realtime import set_realtime
 from pa10_teleop.omni_device import DeviceParams, OmniDevice
 from pa10_teleop.omni_model import DRIVER_JOINT_NAMES, JOINT_NAMES, OmniGeometry
 from pa10_teleop.profiles import PROFILES, profile, vector_from_profile
@@ -184,6 +185,13 @@ class OmniSim(Node):
         self._loop = PeriodicLoop('omni-sim', self.period, self._step,
                                   realtime_priority=int(c['realtime_priority']), on_error=self._loop_error)
         self._loop.start()
+        # The executor thread (this one) runs the input callbacks and shares the interpreter lock with
+        # the loop: at normal priority, preempted while it holds the lock, it stalled the loop for a
+        # time slice (measured: 50-140 ms gaps in the stream on a loaded machine).
+        prio = int(c['realtime_priority'])
+        refused = set_realtime(prio) if prio > 0 else ''
+        if refused:
+            self.get_logger().warning(f'running at normal priority: {refused}')
         self.get_logger().info(f'omni_sim: profile {c["profile"]}, script {c["script"]}, '
                                f'{1.0 / self.period:.0f} Hz, faults {[x for x in c["faults"] if x] or "none"}')
 
