@@ -48,10 +48,10 @@ lint: setup
 	$(VENV)/bin/ruff check .
 
 bench: build
-	$(WITH_ENV) python -P scripts/run_sequence.py bench ik dynamics servo driver arcnet bag
+	$(WITH_ENV) python -P scripts/run_sequence.py bench ik dynamics servo driver arcnet bag teleop
 
 experiments: build
-	$(WITH_ENV) python -P scripts/run_sequence.py experiments e1_ik e1_sim e3_servo e4_dynamics
+	$(WITH_ENV) python -P scripts/run_sequence.py experiments e1_ik e1_sim e2_teleop e3_servo e4_dynamics
 
 clean:
 	rm -rf build install log
