@@ -25,6 +25,12 @@ from pa10_msgs_py.testing import RosHarness
 pytestmark = pytest.mark.integration
 M = load_model()
 Q0 = [0.0, 0.6, 0.3, 1.4, -0.4, 0.9, 0.2]  # bent, away from limits and singularities [rad]
+#: The bridge's stale timeout in the tests whose subject is not the stale stream. On this shared
+#: 2-core machine the simulator's stream stalls by up to 150 ms when other processes load it
+#: (measured: stamp gaps of 56-337 ms at load average 8-12); at the default 50 ms such a stall
+#: disengages the bridge, which is right for a real operator and wrong for a test of the clutch.
+#: The stale stream itself is tested at the default.
+STALL_TOLERANT = {'stale_timeout': 0.25}
 
 
 def start_pa10(ros, q0=Q0):
@@ -73,22 +79,19 @@ def transitions(status):
     return out
 
 
-def test_clutch_ratchet_travel_no_motion_while_clutched_no_jump_and_a_stale_stream_disengages():
+def test_clutch_ratchet_travel_no_motion_while_clutched_and_no_jump_on_release():
     stroke_time = 1.0
     duration = 1.5 + 3 * (2 * stroke_time + 1.2)  # the script's three strokes
     with RosHarness() as ros:
         js, _ = start_pa10(ros)
         status, poses, _, _ = start_teleop(
             ros, sim={'script': 'clutch_ratchet', 'stroke_time': stroke_time, 'rigid_hand': True,
-                      'faults': [f'stream_stop@{duration + 0.5}']},
-            bridge={'scale': [1.0, 1.0, 1.0]})
+                      'presses': [f'2@{duration + 0.3}+0.5']},  # and a toggle off at the end
+            bridge={'scale': [1.0, 1.0, 1.0], **STALL_TOLERANT})
         p_start = flange(js.last)
         start_script(ros)
-        try:
-            status.wait_for_message(lambda m: m.state == TeleopStatus.DISABLED and 'stale' in m.reason,
-                                    duration + 20.0, 'the stale stream to disengage')
-        finally:
-            print(transitions(status))
+        status.wait_for_message(lambda m: m.state == TeleopStatus.DISABLED and 'toggled off' in m.reason,
+                                duration + 20.0, 'the toggle off after the strokes')
         tr = transitions(status)
         states = [s for _, s, _ in tr]
         assert states.count(TeleopStatus.CLUTCHED) == 3 and TeleopStatus.FAULT not in states, tr
@@ -106,9 +109,26 @@ def test_clutch_ratchet_travel_no_motion_while_clutched_no_jump_and_a_stale_stre
             assert len(held) > 50 and np.ptp(held, axis=0).max() < 1e-9  # nothing while clutched
             before, after = p[t < t_out][-1], p[t >= t_out][:5]
             assert np.linalg.norm(after - before, axis=1).max() < 1e-3, why  # no jump on release
-        # the stale stream: no valid sample for 50 ms disengages at the next loop tick (5 ms)
-        last = status.last
-        assert time_to_sec(last.transition_stamp) - time_to_sec(last.last_sample_stamp) <= 0.05 + 0.010
+
+
+def test_a_stale_stream_disengages_within_50_ms_and_the_arm_holds():
+    with RosHarness() as ros:
+        js, _ = start_pa10(ros)
+        status, poses, forces, _ = start_teleop(
+            ros, sim={'script': 'hold', 'presses': ['2@0.2+0.5'], 'faults': ['stream_stop@2.0']})
+        start_script(ros)
+        status.wait_for_message(lambda m: m.state == TeleopStatus.ENGAGED, 20.0, 'engaged')
+        end = status.wait_for_message(lambda m: m.state == TeleopStatus.DISABLED and 'stale' in m.reason, 20.0,
+                                      'the stale stream to disengage')
+        # no valid sample for 50 ms disengages at the next loop tick (5 ms)
+        delay = time_to_sec(end.transition_stamp) - time_to_sec(end.last_sample_stamp)
+        assert 0.05 < delay <= 0.05 + 0.010, delay
+        forces.wait_for(lambda m: any(time_to_sec(x.header.stamp) > time_to_sec(end.transition_stamp) for x in m),
+                        5.0, 'a force after the disengage')
+        after = [x for x in forces.snapshot() if time_to_sec(x.header.stamp) > time_to_sec(end.transition_stamp)]
+        assert all(x.wrench.force.x == x.wrench.force.y == x.wrench.force.z == 0.0 for x in after)
+        p = positions(poses.snapshot())
+        assert np.linalg.norm(p - p[0], axis=1).max() < 0.5e-3
 
 
 def test_glitches_nan_a_stuck_clutch_and_millimetres_are_refused_and_the_arm_holds():
@@ -118,7 +138,7 @@ def test_glitches_nan_a_stuck_clutch_and_millimetres_are_refused_and_the_arm_hol
                   'millimetres@5.0']
         status, poses, _, _ = start_teleop(
             ros, sim={'script': 'hold', 'presses': ['2@0.3+0.5'], 'faults': faults, 'fault_button': 1},
-            bridge={'button_stuck_time': 1.0})
+            bridge={'button_stuck_time': 1.0, **STALL_TOLERANT})
         p0 = flange(js.last)
         start_script(ros)
         status.wait_for_message(lambda m: m.state == TeleopStatus.ENGAGED, 20.0, 'engaged')
@@ -142,7 +162,8 @@ def test_scale_and_alignment_per_axis_then_rate_and_hybrid_modes():
         js, _ = start_pa10(ros)
         sim = {'script': 'axis_sines', 'period': period, 'presses': ['2@0.2+0.5'], 'lead_in': 1.0,
                'rigid_hand': True}
-        status, poses, _, procs = start_teleop(ros, sim=sim, bridge={'scale': list(scale), 'alignment_rpy': align})
+        status, poses, _, procs = start_teleop(ros, sim=sim, bridge={'scale': list(scale), 'alignment_rpy': align,
+                                                                     **STALL_TOLERANT})
         start_script(ros)
         status.wait_for_message(lambda m: m.state == TeleopStatus.ENGAGED, 20.0, 'engaged')
         poses.wait_for(lambda m: len(m) > 0 and time_to_sec(m[-1].header.stamp) > time_to_sec(m[0].header.stamp)
@@ -159,7 +180,8 @@ def test_scale_and_alignment_per_axis_then_rate_and_hybrid_modes():
             proc.stop()
         # rate mode: the offset from the engage point commands a twist
         twists = ros.collect(names.SERVO_TWIST, TwistStamped)
-        status, _, _, procs = start_teleop(ros, sim=sim, bridge={'mode': 'rate', 'alignment_rpy': align})
+        status, _, _, procs = start_teleop(ros, sim=sim, bridge={'mode': 'rate', 'alignment_rpy': align,
+                                                                 **STALL_TOLERANT})
         start_script(ros)
         twists.wait_for(lambda m: sum(1 for x in m if x.twist.linear.z > 0.05) > 10, 30.0, 'rate along +z')
         tw = np.array([[m.twist.linear.x, m.twist.linear.y, m.twist.linear.z] for m in twists.snapshot()])
@@ -171,7 +193,7 @@ def test_scale_and_alignment_per_axis_then_rate_and_hybrid_modes():
         # hybrid: position inside the bubble (x semi-axis 30 mm), rate beyond it (the +x leg reaches 55 mm)
         status, poses, _, procs = start_teleop(
             ros, sim={'script': 'boundary_probe', 'presses': ['2@0.2+0.5'], 'lead_in': 1.0, 'rigid_hand': True},
-            bridge={'mode': 'hybrid', 'scale': [1.0, 1.0, 1.0]})
+            bridge={'mode': 'hybrid', 'scale': [1.0, 1.0, 1.0], **STALL_TOLERANT})
         start_script(ros)
         leg = 2 * 0.055 / 0.05
         poses.wait_for(lambda m: len(m) > 0 and time_to_sec(m[-1].header.stamp) > time_to_sec(m[0].header.stamp)
@@ -199,7 +221,7 @@ def test_force_feedback_appears_at_a_joint_limit_points_back_and_never_exceeds_t
         with RosHarness() as ros:
             js, servo = start_pa10(ros, q0)
             status, _, forces, _ = start_teleop(
-                ros, sim={'script': 'replay', 'replay_file': path, 'presses': ['2@0.1+0.5']}, bridge={})
+                ros, sim={'script': 'replay', 'replay_file': path, 'presses': ['2@0.1+0.5']}, bridge=STALL_TOLERANT)
             start_script(ros)
             servo.wait_for(lambda m: any(x.code == ServoStatus.JOINT_LIMIT for x in m), 30.0, 'servo JOINT_LIMIT')
             forces.wait_for(lambda m: any(x.wrench.force.y > 0.3 for x in m), 20.0, 'a force back toward +y')

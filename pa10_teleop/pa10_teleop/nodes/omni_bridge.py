@@ -58,8 +58,12 @@ from pa10_teleop.profiles import PROFILES, from_profile, profile, vector_to_prof
 _B, _F = BridgeParams(), ForceParams()
 #: The servo codes under which the servo takes no pose or twist target.
 SERVO_NOT_READY = {ServoStatus.NO_JOINT_STATE: 'servo has no joint_states', ServoStatus.PAUSED: 'servo paused'}
-#: A servo/status or driver_state older than this means the node is gone [s].
+#: A servo/status (50 Hz) older than this means the servo is gone [s].
 STATUS_TIMEOUT = 0.5
+#: A driver_state (10 Hz) older than this means the driver is gone [s]: its timer runs at normal
+#: priority and was measured up to 0.6 s late on a loaded machine, while its joint_states (which the
+#: servo watches) kept coming.
+DRIVER_STATE_TIMEOUT = 2.0
 
 SCHEMA = (
     Param('input_profile', 'crtk', 'device driver family: crtk (omni_base, SI), saw (omni_hd, m), omni_msgs '
@@ -338,7 +342,7 @@ class OmniBridge(Node):
 
     def _readiness(self, now: float) -> tuple[bool, str, str]:
         """(ready, why not, fault) of the PA10 command path."""
-        if self._driver is None or now - self._driver[0] > STATUS_TIMEOUT:
+        if self._driver is None or now - self._driver[0] > DRIVER_STATE_TIMEOUT:
             return False, 'no driver_state', ''
         d = self._driver[1]
         if d.fault or d.estop_latched:

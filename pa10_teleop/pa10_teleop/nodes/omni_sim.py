@@ -96,8 +96,9 @@ SCHEMA = (
     Param('fault_button', 2, 'the button button_stuck holds down', '', (1, 2), read_only=True),
     Param('force_watchdog', 0.0, 'drop a commanded force older than this; 0 = hold it forever like the real '
           'drivers', 's', (0.0, 10.0), read_only=True),
-    Param('realtime_priority', 30, 'SCHED_FIFO priority of the device loop (the real device runs its servo '
-          'loop at top priority); 0: normal scheduling', '', (0, 98), read_only=True),
+    Param('realtime_priority', 45, 'SCHED_FIFO priority of the device loop and its executor (the real device '
+          'is hardware of its own with a 1 kHz servo loop: above the bridge and the servo, below the driver\'s '
+          'loop); 0: normal scheduling', '', (0, 98), read_only=True),
 )
 
 
