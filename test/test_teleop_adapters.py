@@ -2,8 +2,9 @@
 
 One run: a simulator and a bridge per family, each pair in a namespace of its own (their topics
 differ by family anyway), no PA10. The device holds one pose with ideal sensors, so every adapter
-must read the same position; an engage press through the family's button topic must reach the
-bridge (which refuses it: there is no robot); the omni_msgs ``units: m`` trap must be refused.
+must read the same position, the omni_msgs ``units: m`` trap (km) included once the bridge is told
+(``pose_unit: km``); an engage press through the family's button topic must reach the bridge (which
+refuses it: there is no robot); millimetres on an SI profile must be refused and fault.
 """
 
 import numpy as np
@@ -23,7 +24,11 @@ PAIRS = {
     'saw': ('saw', {'saw_front_back': True}),
     'omni_msgs': ('omni_msgs', {}),
     'geomagic': ('geomagic_control', {}),
+    'km': ('omni_msgs', {}),
 }
+#: Extra parameters of the simulator and of the bridge per pair.
+SIM_EXTRA = {'km': {'omni_msgs_units': 'm'}}
+BRIDGE_EXTRA = {'km': {'pose_unit': 'km'}}
 
 
 def sim_params(profile, extra):
@@ -31,29 +36,32 @@ def sim_params(profile, extra):
             'stall_probability': 0.0, 'rate': 100.0, 'autostart': False, 'presses': ['2@0.2+0.6'], **extra}
 
 
-def test_every_input_profile_reads_the_same_device_its_buttons_and_refuses_the_km_trap():
+def run_pair(ros, ns, sim, bridge):
+    """Start a simulator and a bridge in namespace ``ns``, start the script; return the status collector."""
+    procs = [ros.run('pa10_teleop', 'omni_sim', namespace=f'/{ns}', parameters=sim),
+             ros.run('pa10_teleop', 'omni_bridge', namespace=f'/{ns}', parameters=bridge)]
+    status = ros.collect(f'/{ns}/{names.TELEOP_STATUS}', TeleopStatus, keep=50)
+    status.wait_for_count(1, 60.0)
+    ros.call(ros.client(Trigger, f'/{ns}/{names.OMNI_SIM_START}'), Trigger.Request(), 60.0)
+    return status, procs
+
+
+def test_every_input_profile_reads_the_same_device_and_its_buttons_and_millimetres_fault():
     with RosHarness() as ros:
-        status = {}
-        for ns, (profile, extra) in PAIRS.items():
-            ros.run('pa10_teleop', 'omni_sim', namespace=f'/{ns}', parameters=sim_params(profile, extra))
-            ros.run('pa10_teleop', 'omni_bridge', namespace=f'/{ns}',
-                    parameters={'input_profile': profile, **extra})
-            status[ns] = ros.collect(f'/{ns}/{names.TELEOP_STATUS}', TeleopStatus, keep=50)
-        ros.run('pa10_teleop', 'omni_sim', namespace='/km',
-                parameters=sim_params('omni_msgs', {'omni_msgs_units': 'm'}))
-        ros.run('pa10_teleop', 'omni_bridge', namespace='/km', parameters={'input_profile': 'omni_msgs'})
-        km = ros.collect(f'/km/{names.TELEOP_STATUS}', TeleopStatus, keep=50)
-        for ns in (*PAIRS, 'km'):
-            ros.call(ros.client(Trigger, f'/{ns}/{names.OMNI_SIM_START}'), Trigger.Request(), 60.0)
         read = {}
-        for ns, st in status.items():
-            m = st.wait_for_message(lambda m: m.samples_accepted > 50, 60.0, f'{ns}: samples accepted')
+        for ns, (profile, extra) in PAIRS.items():  # one pair at a time: the machine has two cores
+            status, procs = run_pair(ros, ns, sim_params(profile, {**extra, **SIM_EXTRA.get(ns, {})}),
+                                     {'input_profile': profile, **extra, **BRIDGE_EXTRA.get(ns, {})})
+            m = status.wait_for_message(lambda m: m.samples_accepted > 50, 60.0, f'{ns}: samples accepted')
             p = np.array([m.device_position.x, m.device_position.y, m.device_position.z])
             assert np.linalg.norm(p - CENTRE) < 2e-4, (ns, p)  # the encoders' quantisation
             assert m.frame_errors == 0 and m.unit_errors == 0 and m.non_finite_samples == 0, (ns, m.last_rejection)
             read[ns] = p
-            st.wait_for_message(lambda m: 'engage refused' in m.reason, 30.0, f'{ns}: the engage press')
+            status.wait_for_message(lambda m: 'engage refused' in m.reason, 30.0, f'{ns}: the engage press')
+            for proc in procs:
+                proc.stop()
         for ns, p in read.items():
             assert np.linalg.norm(p - read['crtk']) < 1e-6, ns  # one device, one reading, < 1 µm
-        m = km.wait_for_message(lambda m: m.state == TeleopStatus.FAULT, 30.0, 'km trap: FAULT')
-        assert m.unit_errors > 0 and 'millimetres' in m.last_rejection
+        status, _ = run_pair(ros, 'mm', sim_params('crtk', {'faults': ['millimetres@0.0']}), {'input_profile': 'crtk'})
+        m = status.wait_for_message(lambda m: m.state == TeleopStatus.FAULT, 30.0, 'millimetres: FAULT')
+        assert m.unit_errors > 0 and 'millimetres' in m.last_rejection and m.samples_accepted == 0

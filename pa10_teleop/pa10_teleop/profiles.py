@@ -84,15 +84,26 @@ def to_profile(prof: Profile, p_base: np.ndarray, R_base: np.ndarray,
     return A @ np.asarray(p_base, dtype=float) / unit, R
 
 
-def from_profile(prof: Profile, p: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The profile's published pose → stylus pose in ``omni_base`` [m] (inverse of :func:`to_profile`)."""
+#: Metres per unit of a pose unit name (the bridge's ``pose_unit``).
+LENGTH_UNITS = {'m': 1.0, 'mm': 1e-3, 'km': 1e3}
+
+
+def from_profile(prof: Profile, p: np.ndarray, R: np.ndarray,
+                 length_unit: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The profile's published pose → stylus pose in ``omni_base`` [m] (inverse of :func:`to_profile`).
+
+    Args:
+        length_unit: Override of ``prof.length_unit`` [m per published unit] (an omni_msgs driver set
+            to ``units: m`` publishes km).
+    """
     A = prof.axes
     if prof.name == 'omni_msgs':
         R_hd = R @ OMNI_MSGS_ORIENTATION_CORRECTION.T
         R_base = C_BASE_HD @ R_hd @ C_BASE_HD.T
     else:
         R_base = A.T @ R @ A
-    return A.T @ np.asarray(p, dtype=float) * prof.length_unit, R_base
+    unit = prof.length_unit if length_unit is None else length_unit
+    return A.T @ np.asarray(p, dtype=float) * unit, R_base
 
 
 def vector_to_profile(prof: Profile, v_base: np.ndarray, unit: float = 1.0) -> np.ndarray:

@@ -53,7 +53,7 @@ from pa10_msgs_py.srv import SetMode, SolveIK
 from pa10_teleop.bridge import Bridge, BridgeParams, Command, DeviceSample, Rejection, TeleopState
 from pa10_teleop.force import ForceParams
 from pa10_teleop.mapping import rpy_matrix
-from pa10_teleop.profiles import PROFILES, from_profile, profile, vector_to_profile
+from pa10_teleop.profiles import LENGTH_UNITS, PROFILES, from_profile, profile, vector_to_profile
 
 _B, _F = BridgeParams(), ForceParams()
 #: The servo codes under which the servo takes no pose or twist target.
@@ -71,6 +71,9 @@ SCHEMA = (
           choices=tuple(PROFILES)),
     Param('frame_id', '', 'expected header.frame_id of the device pose; empty: the profile\'s (crtk omni_base, '
           'saw base, omni_msgs map, geomagic_control world)', read_only=True),
+    Param('pose_unit', '', 'unit of the device pose when the driver is not set up as its family\'s default; '
+          'empty: the profile\'s (m; geomagic_control mm). An omni_msgs driver with units: m publishes km',
+          read_only=True, choices=('', 'm', 'mm', 'km')),
     Param('saw_front_back', False, 'saw: button topics arm/front and arm/back (the 2025 names)', read_only=True),
     Param('mode', _B.mode, 'position (relative scaled), rate, or hybrid (position inside the bubble, rate '
           'outside)', read_only=True, choices=('position', 'rate', 'hybrid')),
@@ -165,6 +168,7 @@ class OmniBridge(Node):
         self.bridge = Bridge(bridge_params(c))
         self.prof = profile(c['input_profile'])
         self.frame_id = c['frame_id'] or self.prof.frame_id
+        self.pose_unit = LENGTH_UNITS[c['pose_unit']] if c['pose_unit'] else None
         self.topics = dict(names.OMNI_PROFILE_TOPICS[c['input_profile']])
         if c['input_profile'] == 'saw' and c['saw_front_back']:
             self.topics['buttons'] = names.SAW_RENAMED_BUTTONS
@@ -244,7 +248,7 @@ class OmniBridge(Node):
                 why = Rejection.NON_FINITE if 'non-finite' in str(exc) else Rejection.BAD_QUATERNION
                 self.bridge.reject(why, str(exc), now)
                 return
-            p, R = from_profile(self.prof, T[:3, 3], T[:3, :3])
+            p, R = from_profile(self.prof, T[:3, 3], T[:3, :3], self.pose_unit)
             self._new_sample = self.bridge.sample(DeviceSample(stamp, p, R), now) or self._new_sample
         if self._new_sample:
             self._loop.wake()
