@@ -146,7 +146,7 @@ def test_glitches_nan_a_stuck_clutch_and_millimetres_are_refused_and_the_arm_hol
         assert end.glitches >= 1 and end.non_finite_samples >= 1 and end.unit_errors >= 1
         assert 'millimetres' in end.reason
         seen = status.snapshot()
-        assert any(m.state == TeleopStatus.CLUTCHED and m.button_stuck for m in seen)
+        assert any(m.state == TeleopStatus.CLUTCHED and m.button_stuck for m in seen), transitions(status)
         p = positions(poses.snapshot())
         assert len(p) > 100 and np.linalg.norm(p - p[0], axis=1).max() < 0.5e-3  # noise only
         arm = np.array([flange(m) for m in js.snapshot()])

@@ -207,7 +207,7 @@ def analyse(rec: dict) -> dict:
     model = load_model()
     psi, path = rec['psi'], rec['path']
     out = {'psi_deg': round(math.degrees(psi)), 'path': path, 'output': rec['output'], 'rejected': rec['rejected'],
-           'disengaged': any(s == 0 and t > 0 for t, s, _ in rec['states'][1:])}
+           'disengaged': [r for _, s, r in sorted(set(rec['states'])) if s == 0 and r != 'started'][:3]}
     lat = (rec['pa10_recv'] - rec['pa10_t']) * 1e3
     out['latency_median_ms'] = float(np.median(lat)) if lat.size else math.nan
     out['latency_p99_ms'] = float(np.percentile(lat, 99)) if lat.size else math.nan
@@ -226,7 +226,9 @@ def analyse(rec: dict) -> dict:
         err_map = distance_to_polyline(pm[moving], p_map[(rec['dev_t'] >= t0 - 0.2) & (rec['dev_t'] <= t1 + 0.2)])
         out['path_error_rms_mm'] = float(1e3 * math.sqrt(np.mean(err_map ** 2)))
         out['path_error_max_mm'] = float(1e3 * err_map.max())
-        if path == 'circle':
+        if path == 'circle':  # how much of the turn the arm drew (a disengaged run draws less)
+            ang = np.unwrap(np.arctan2(pm[moving, 2] - C[2], pm[moving, 1] - C[1]))
+            out['circle_drawn_deg'] = float(np.degrees(ang.max() - ang.min()))
             ec = circle_error(pm[moving])
             out['circle_error_rms_mm'] = float(1e3 * math.sqrt(np.mean(ec ** 2)))
             out['circle_error_max_mm'] = float(1e3 * ec.max())
