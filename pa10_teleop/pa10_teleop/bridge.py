@@ -322,9 +322,10 @@ class Bridge:
         self._changed = False
         self._logs = logs = []
         self._transitions_log = moves = []
-        events = {i: b.update(now) for i, b in self.buttons.items()}
+        for b in self.buttons.values():
+            b.update(now)
         self._check_buttons(now)
-        stop = self._transitions(events, now)
+        stop = self._transitions(now)
         command = stop
         if self.fresh:
             self.fresh = False
@@ -362,7 +363,7 @@ class Bridge:
         age = now - self.last.stamp
         return '' if age <= self.p.stale_timeout else f'stale stream: no valid sample for {age * 1e3:.0f} ms'
 
-    def _transitions(self, events: dict[int, str], now: float) -> Command | None:
+    def _transitions(self, now: float) -> Command | None:
         """State changes from faults, readiness, buttons and requests; a stop command on disengage."""
         st, p = self.state, self.p
         persistent = self.invalid_reason is not None and now - self.invalid_since >= p.fault_after
@@ -381,9 +382,9 @@ class Bridge:
             return None
         self.reset_request = False
         if st is TeleopState.DISABLED:
-            self._maybe_engage(events, now)
+            self._maybe_engage(now)
             return None
-        why = self._disengage_reason(events, now)
+        why = self._disengage_reason(now)
         if why:
             self._go(TeleopState.DISABLED, why, now)
             return self._stop_command()
@@ -395,7 +396,7 @@ class Bridge:
             self._go(TeleopState.ENGAGED, 'clutch released: re-latched at the commanded pose', now)
         return None
 
-    def _engage_action(self, events: dict[int, str], now: float) -> bool:
+    def _engage_action(self, now: float) -> bool:
         """An explicit engage: a request, or the engage button pressed (after a release, without the
         other button, held ``engage_hold``)."""
         if self.engage_request is not None:
@@ -409,8 +410,8 @@ class Bridge:
             return True
         return False
 
-    def _maybe_engage(self, events: dict[int, str], now: float) -> None:
-        if not self._engage_action(events, now):
+    def _maybe_engage(self, now: float) -> None:
+        if not self._engage_action(now):
             return
         why = self._stream_ok(now) or ('' if self.robot_ready else f'robot not ready: {self.robot_why}')
         if not why and (self.robot_T is None or now - self.robot_stamp > 0.5):
@@ -422,7 +423,7 @@ class Bridge:
             return
         self._go(TeleopState.ALIGNING, 'engage', now)
 
-    def _disengage_reason(self, events: dict[int, str], now: float) -> str:
+    def _disengage_reason(self, now: float) -> str:
         p = self.p
         stream = self._stream_ok(now)
         if stream:

@@ -117,11 +117,11 @@ def sim_parameters(path: str, output: str, duration: float, seed: int) -> dict:
         return {**base, 'script': 'pa10_circle', 'radius': RADIUS / SCALE, 'period': duration, 'turns': 1.0}
     if path == 'freeform':
         return {**base, 'script': 'freeform', 'extent': [0.010, 0.030, 0.030], 'max_speed': 0.02,
-                'centre': list(DEVICE_START)}
+                'centre': [float(x) for x in DEVICE_START]}
     if path == 'hold':
-        return {**base, 'script': 'hold', 'centre': list(DEVICE_START)}
+        return {**base, 'script': 'hold', 'centre': [float(x) for x in DEVICE_START]}
     return {**base, 'script': 'clutch_ratchet', 'stroke_time': 1.0, 'rigid_hand': True,
-            'centre': list(DEVICE_START + [-0.030, -0.050, 0.0])}
+            'centre': [float(x) for x in DEVICE_START + [-0.030, -0.050, 0.0]]}
 
 
 def run_once(psi: float, path: str, output: str, duration: float = 10.0, seed: int = 1) -> dict:
