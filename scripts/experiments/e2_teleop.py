@@ -110,11 +110,11 @@ def circle_error(p: np.ndarray) -> np.ndarray:
     return np.hypot(radial, p[:, 0] - C[0])
 
 
-def sim_parameters(path: str, output: str, duration: float, seed: int) -> dict:
+def sim_parameters(path: str, output: str, duration: float, seed: int, turns: float = 1.0) -> dict:
     rate = THESIS_RATE if output == 'ik_position' else 0.0
     base = {'autostart': False, 'rate': rate, 'seed': seed, 'lead_in': 0.5, 'centre': [0.0, 0.0, 0.0]}
     if path == 'circle':
-        return {**base, 'script': 'pa10_circle', 'radius': RADIUS / SCALE, 'period': duration, 'turns': 1.0}
+        return {**base, 'script': 'pa10_circle', 'radius': RADIUS / SCALE, 'period': duration, 'turns': turns}
     if path == 'freeform':
         return {**base, 'script': 'freeform', 'extent': [0.010, 0.030, 0.030], 'max_speed': 0.02,
                 'centre': [float(x) for x in DEVICE_START]}
@@ -124,7 +124,7 @@ def sim_parameters(path: str, output: str, duration: float, seed: int) -> dict:
             'centre': [float(x) for x in DEVICE_START + [-0.030, -0.050, 0.0]]}
 
 
-def run_once(psi: float, path: str, output: str, duration: float = 10.0, seed: int = 1) -> dict:
+def run_once(psi: float, path: str, output: str, duration: float = 10.0, seed: int = 1, turns: float = 1.0) -> dict:
     """One E2 run through DDS; returns the recorded streams (stamps [s], arrays) and notes."""
     from geometry_msgs.msg import PoseStamped
     from sensor_msgs.msg import JointState
@@ -140,13 +140,13 @@ def run_once(psi: float, path: str, output: str, duration: float = 10.0, seed: i
     if path == 'ratchet':
         T0[:3, 3] = C + [-0.12, 0.0, 0.0]  # the strokes go +x: 3 x 60 mm x 1 from 0.48 m
     q0 = ik(T0, psi, model=model)
-    run_time = {'circle': duration, 'freeform': None, 'hold': 5.0, 'ratchet': 1.5 + 3 * 3.2}[path]
+    run_time = {'circle': duration * turns, 'freeform': None, 'hold': 5.0, 'ratchet': 1.5 + 3 * 3.2}[path]
     bridge = {'output': output, 'scale': [1.0] * 3 if path == 'ratchet' else [SCALE] * 3}
     with RosHarness(check_exit_codes=False) as ros:
         ros.run('pa10_driver', 'driver', parameters={'initial_positions': [float(x) for x in q0]})
         ros.run('pa10_kinematics', 'ik_service' if output == 'ik_position' else 'servo',
                 parameters={'publish_kinematic_state': False} if output == 'ik_position' else {})
-        sim = sim_parameters(path, output, duration, seed)
+        sim = sim_parameters(path, output, duration, seed, turns)
         ros.run('pa10_teleop', 'omni_sim', parameters=sim)
         ros.run('pa10_teleop', 'omni_bridge', parameters=bridge)
         status = ros.collect(names.TELEOP_STATUS, TeleopStatus)
@@ -226,7 +226,7 @@ def analyse(rec: dict) -> dict:
         err_map = distance_to_polyline(pm[moving], p_map[(rec['dev_t'] >= t0 - 0.2) & (rec['dev_t'] <= t1 + 0.2)])
         out['path_error_rms_mm'] = float(1e3 * math.sqrt(np.mean(err_map ** 2)))
         out['path_error_max_mm'] = float(1e3 * err_map.max())
-        if path == 'circle':  # how much of the turn the arm drew (a disengaged run draws less)
+        if path == 'circle':  # how much of the circle the arm drew (a disengaged run draws less)
             ang = np.unwrap(np.arctan2(pm[moving, 2] - C[2], pm[moving, 1] - C[1]))
             out['circle_drawn_deg'] = float(np.degrees(ang.max() - ang.min()))
             ec = circle_error(pm[moving])
@@ -334,7 +334,7 @@ def plot(runs: list[tuple[dict, dict]]) -> list[str]:
 
 
 def run_e2(psis_deg=(0, 30, 60, 90), paths=PATHS, outputs=OUTPUTS, duration: float = 10.0, seed: int = 1,
-           extras: bool = True, figures: bool = True) -> tuple[dict, list[str]]:
+           extras: bool = True, figures: bool = True, turns: float = 1.0) -> tuple[dict, list[str]]:
     """Experiment E2 as a function: every run, its figures (a results dict) and the plot paths.
 
     Args:
@@ -342,6 +342,7 @@ def run_e2(psis_deg=(0, 30, 60, 90), paths=PATHS, outputs=OUTPUTS, duration: flo
         paths: ``circle`` and/or ``freeform``.
         outputs: ``servo_pose`` and/or ``ik_position``.
         duration: Time of one circle [s] (10 s in the thesis; shorter is a faster, harder circle).
+        turns: Part of the circle drawn (1: the whole turn; 0.4: the quick variant).
         seed: The simulator's seed (noise, freeform waypoints).
         extras: Also the ``hold`` and ``ratchet`` runs at ψ = 30° (servo path).
         figures: Draw the PNGs.
@@ -353,7 +354,7 @@ def run_e2(psis_deg=(0, 30, 60, 90), paths=PATHS, outputs=OUTPUTS, duration: flo
     for psi_deg, path, output in jobs:
         t0 = time.monotonic()
         try:
-            rec = run_once(math.radians(psi_deg), path, output, duration, seed)
+            rec = run_once(math.radians(psi_deg), path, output, duration, seed, turns)
             r = analyse(rec)
         except Exception as exc:  # noqa: BLE001 - one failed run must not lose the others
             print(f'ψ={psi_deg:3d}° {path:8s} {output:11s} FAILED: {exc!r}'[:300], flush=True)
@@ -361,20 +362,20 @@ def run_e2(psis_deg=(0, 30, 60, 90), paths=PATHS, outputs=OUTPUTS, duration: flo
         runs.append((r, rec))
         shown = {k: (round(v, 3) if isinstance(v, float) else v) for k, v in r.items()}
         print(f'{time.monotonic() - t0:5.1f} s {shown}', flush=True)
-    results = {'scale': SCALE, 'duration_s': duration, 'seed': seed, 'runs': [r for r, _ in runs]}
+    results = {'scale': SCALE, 'duration_s': duration, 'turns': turns, 'seed': seed, 'runs': [r for r, _ in runs]}
     return results, (plot(runs) if figures and runs else [])
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    ap.add_argument('--quick', action='store_true', help='one arm angle (30°), a 4 s circle, no extras')
+    ap.add_argument('--quick', action='store_true', help='one arm angle (30°), 40 % of the circle, no extras')
     ap.add_argument('--psi', default='0,30,60,90', help='arm angles [deg], comma-separated')
     ap.add_argument('--paths', default=','.join(PATHS))
     ap.add_argument('--outputs', default=','.join(OUTPUTS))
     args = ap.parse_args(argv)
     psis = (30,) if args.quick else tuple(int(x) for x in args.psi.split(','))
     results, figs = run_e2(psis, tuple(args.paths.split(',')), tuple(args.outputs.split(',')),
-                           duration=4.0 if args.quick else 10.0, extras=not args.quick)
+                           turns=0.4 if args.quick else 1.0, extras=not args.quick)
     os.makedirs(OUT, exist_ok=True)
     with open(os.path.join(OUT, 'e2_teleop.json'), 'w', encoding='utf-8') as f:
         json.dump(results, f, indent=1)
