@@ -11,7 +11,7 @@ PACKAGES := pa10_msgs_py pa10_kinematics pa10_dynamics pa10_driver pa10_teleop
 SOURCES := $(shell find $(PACKAGES) -name package.xml -o -name setup.py -o -name setup.cfg -o -name CMakeLists.txt -o -name '*.msg' -o -name '*.srv' -o -name '*.cmake' -o -name '*.yaml' | grep -v /test/) $(wildcard pa10_msgs_py/pa10_msgs_py/*.py)
 PYTEST_ARGS ?=
 
-.PHONY: setup build demo test unit integration lint bench experiments clean
+.PHONY: setup build demo test test-loaded unit integration lint bench experiments clean
 
 setup: $(STAMP)
 
@@ -37,6 +37,10 @@ test: build
 	@mkdir -p log
 	set -o pipefail; $(WITH_ENV) python -P -m pytest $(PYTEST_ARGS) 2>&1 | tee log/pytest.log; status=$$?; \
 		echo; grep -E '^=+ .*(passed|failed|error|no tests ran).* =+$$' log/pytest.log | tail -n 1; exit $$status
+
+# The same tests while a busy loop occupies one of the cores.
+test-loaded: build
+	scripts/under_load.sh $(MAKE) test PYTEST_ARGS="$(PYTEST_ARGS)"
 
 unit: build
 	$(WITH_ENV) python -P -m pytest -m 'not integration' $(PYTEST_ARGS)

@@ -509,18 +509,33 @@ class RosHarness:
         if not client.wait_for_service(timeout_sec=timeout):
             raise WaitTimeout(f'timed out after {timeout} s waiting for service {client.srv_name}')
 
-    def call(self, client, request: Any, timeout: float = 10.0) -> Any:
-        """Call a service (asynchronously, waited with a bound) and return the response."""
+    def call(self, client, request: Any, timeout: float = 10.0, attempts: int = 1) -> Any:
+        """Call a service (asynchronously, waited with a bound) and return the response.
+
+        Args:
+            attempts: Send the request up to this many times, ``timeout / attempts`` apart, until one
+                is answered. Only for idempotent services: a server that has just appeared may not
+                yet have discovered this client's response reader, and then drops its first answers
+                (the DDS service handshake matches requests before responses).
+        """
         self.wait_for_service(client, timeout)
-        future = client.call_async(request)
         done = threading.Event()
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(timeout):
-            future.cancel()
+        futures = []
+        for _ in range(max(1, attempts)):
+            future = client.call_async(request)
+            future.add_done_callback(lambda _f: done.set())
+            futures.append(future)
+            if done.wait(timeout / max(1, attempts)):
+                break
+        answered = [f for f in futures if f.done()]
+        for f in futures:
+            if not f.done():
+                client.remove_pending_request(f)
+        if not answered:
             raise WaitTimeout(f'timed out after {timeout} s waiting for a response from {client.srv_name}')
-        if future.exception() is not None:
-            raise future.exception()
-        return future.result()
+        if answered[0].exception() is not None:
+            raise answered[0].exception()
+        return answered[0].result()
 
     def wait_until(self, predicate: Callable[[], bool], timeout: float, what: str = 'a condition') -> None:
         """Wait until ``predicate()`` holds (polled with a bound)."""
