@@ -124,10 +124,13 @@ def run(suite: Suite, p: Params, out: pathlib.Path) -> Result:
     t, T = circle_yz(WORKSPACE_CENTRE, p.radius, p.period, p.sample)
     result = Result('e1', TITLE, params=dataclasses.asdict(p))
     rows, curves, series = [], [], []
+    n = len(p.arm_angles_deg)
     for i, psi_deg in enumerate(p.arm_angles_deg):
         psi = math.radians(psi_deg)
+        suite.progress(i / n, f'IK samples at ψ = {psi_deg:g}°')
         q_ik = ik_samples(suite, T, psi)
         missed0, _ = suite.missed_cycles()
+        suite.progress((i + 0.2) / n, f'circle at ψ = {psi_deg:g}°')
         ts, qs = play(suite, t, q_ik, p.tail)
         missed1, run_max = suite.missed_cycles()
         F_ik, F = frames(q_ik, model)[:, 8], frames(qs, model)[:, 8]

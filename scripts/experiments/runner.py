@@ -28,9 +28,16 @@ import time
 import typing
 from collections.abc import Iterator, Sequence
 
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
 from experiments import EXPERIMENTS, graph, load, report
-from experiments.result import Result
+from experiments.result import Result, fmt
 from experiments.suite import ALL_NODES, Suite
+
+#: Where progress and the summary go (stderr would interleave with the nodes' logs the same way).
+CONSOLE = Console()
 
 #: Speed of a first run on a real arm, as a fraction of the thesis's.
 REAL_ARM_SPEED_SCALE = 0.25
@@ -85,18 +92,35 @@ def session(args: argparse.Namespace, modules: Sequence, out: pathlib.Path) -> I
             yield suite
 
 
-def run_all(suite: Suite, keys: Sequence[str], params: dict, out: pathlib.Path, progress=None) -> list[Result]:
-    """Run the experiments ``keys`` in order on ``suite``; each result carries its wall time."""
+def run_all(suite: Suite, keys: Sequence[str], params: dict, out: pathlib.Path) -> list[Result]:
+    """Run the experiments ``keys`` in order on ``suite``, a progress bar each; each result carries its
+    wall time."""
     results = []
-    for key in keys:
-        module = load(key)
-        if progress is not None:
-            progress(key, module.TITLE)
-        t0 = time.monotonic()
-        result = module.run(suite, params[key], out)
-        result.seconds = time.monotonic() - t0
-        results.append(result)
+    columns = (TextColumn('{task.description:<48}'), BarColumn(), TaskProgressColumn(), TimeElapsedColumn())
+    with Progress(*columns, console=CONSOLE) as bars:
+        for key in keys:
+            module = load(key)
+            task = bars.add_task(module.TITLE.split(':')[0], total=1.0)
+            suite.progress = lambda f, text, task=task, key=key: bars.update(
+                task, completed=min(max(f, 0.0), 1.0), description=f'{key.upper()}: {text}')
+            t0 = time.monotonic()
+            result = module.run(suite, params[key], out)
+            result.seconds = time.monotonic() - t0
+            verdict = 'met its targets' if result.ok else 'MISSED a target'
+            bars.update(task, completed=1.0, description=f'{key.upper()}: {verdict} ({result.seconds:.0f} s)')
+            results.append(result)
     return results
+
+
+def print_summary(results: Sequence[Result]) -> None:
+    """The summary table: every check, measured against its target."""
+    table = Table(title='Summary', show_lines=False)
+    for column in ('experiment', 'check', 'measured', 'target', 'result'):
+        table.add_column(column, justify='left' if column in ('experiment', 'check') else 'right')
+    for key, c in report.check_rows(results):
+        table.add_row(key, c.name, f'{fmt(c.value)} {c.unit}', f'{"≤" if c.at_most else "≥"} {fmt(c.target)} {c.unit}',
+                      '[green]pass[/green]' if c.ok else '[bold red]FAIL[/bold red]')
+    CONSOLE.print(table)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -139,12 +163,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     out = args.out or pathlib.Path('report') / time.strftime('%Y%m%d_%H%M%S')
     out.mkdir(parents=True, exist_ok=True)
     with session(args, modules, out) as suite:
-        results = run_all(suite, args.keys, params, out, lambda k, t: print(f'== {t}', flush=True))
+        results = run_all(suite, args.keys, params, out)
         graph.draw(graph.capture(suite.ros.node), out / 'node_graph.png')
     report.write_report(out, results, 'PA10-7C suite: thesis experiments', _meta(args, scale), 'node_graph.png')
-    for key, c in report.check_rows(results):
-        print(f'{key:4} {"pass" if c.ok else "FAIL":4}  {c.name}: {c.describe()}')
-    print(f'report: {out / "index.html"}')
+    print_summary(results)
+    CONSOLE.print(f'report: {out / "index.html"}')
     return 0 if all(r.ok for r in results) else 1
 
 

@@ -51,12 +51,15 @@ class Suite:
         joints: Every ``joint_states`` message (newest 20 000).
         driver: The newest ``driver_state`` messages.
         simulated: The driver runs the simulated arm (the session started it).
+        progress: ``progress(fraction, text)``: an experiment reports how far it is (0..1) and what
+            it is doing; the runner shows it as a progress bar.
     """
 
     def __init__(self, ros: RosHarness, simulated: bool) -> None:
         self.ros = ros
         self.model = load_model()
         self.simulated = simulated
+        self.progress: Callable[[float, str], None] = lambda fraction, text: None
         self.joints = ros.collect(names.JOINT_STATES, JointState, keep=20000)
         self.driver = ros.collect(names.DRIVER_STATE, DriverState, keep=50)
         self._set_mode = ros.client(SetMode, names.SET_MODE)
