@@ -139,10 +139,10 @@ def latency_round(output: str, seconds: float) -> dict:
         vel = ros.collect(names.COMMAND_VELOCITY, JointState, with_info=True) if output == 'servo_pose' else None
         status.wait_for(lambda m: bool(m) and m[-1].samples_accepted > 100 and 'POSITION' not in m[-1].reason,
                         60.0, 'the bridge reading the device')
-        ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0)
+        ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0, attempts=3)
         engage = ros.client(SetBool, names.TELEOP_ENGAGE)
-        ros.wait_until(lambda: ros.call(engage, SetBool.Request(data=True)) is not None and status.last.state
-                       == TeleopStatus.ENGAGED, 30.0, 'engaged')
+        ros.call(engage, SetBool.Request(data=True), 30.0, attempts=3)
+        status.wait_for(lambda m: bool(m) and m[-1].state == TeleopStatus.ENGAGED, 30.0, 'engaged')
         cmd.clear()
         if vel is not None:
             vel.clear()

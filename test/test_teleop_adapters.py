@@ -42,7 +42,7 @@ def run_pair(ros, ns, sim, bridge):
              ros.run('pa10_teleop', 'omni_bridge', namespace=f'/{ns}', parameters=bridge)]
     status = ros.collect(f'/{ns}/{names.TELEOP_STATUS}', TeleopStatus, keep=50)
     status.wait_for_count(1, 60.0)
-    ros.call(ros.client(Trigger, f'/{ns}/{names.OMNI_SIM_START}'), Trigger.Request(), 60.0)
+    ros.call(ros.client(Trigger, f'/{ns}/{names.OMNI_SIM_START}'), Trigger.Request(), 60.0, attempts=3)
     return status, procs
 
 

@@ -57,7 +57,7 @@ def start_teleop(ros, sim=None, bridge=None):
 
 
 def start_script(ros):
-    ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0)
+    ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0, attempts=3)
 
 
 def flange(msg):

@@ -51,6 +51,9 @@ from pa10_kinematics import fk, ik, load_model
 from pa10_kinematics.paths import FORWARD_ROTATION, WORKSPACE_CENTRE
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.join(ROOT, 'scripts'))  # the experiments' shared measures (python -P)
+from experiments.metrics import distance_to_circle, time_lag, zyz_angles  # noqa: E402
+
 OUT = os.path.join(ROOT, 'out', 'experiments', 'e2')
 FIG = os.path.join(ROOT, 'docs', 'figures')
 C = np.array(WORKSPACE_CENTRE)
@@ -71,23 +74,9 @@ def start_pose() -> np.ndarray:
     return T
 
 
-def zyz(R: np.ndarray) -> np.ndarray:
-    """ZYZ Euler angles (α, β, γ) [rad] of rotations (N, 3, 3), β ∈ [0, π]: R = Rz(α) Ry(β) Rz(γ)."""
-    beta = np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
-    alpha = np.arctan2(R[:, 1, 2], R[:, 0, 2])
-    gamma = np.arctan2(R[:, 2, 1], -R[:, 2, 0])
-    return np.stack([alpha, beta, gamma], axis=1)
-
-
-def best_shift(t_a: np.ndarray, a: np.ndarray, t_b: np.ndarray, b: np.ndarray, max_shift: float = 0.3) -> float:
-    """The delay δ [s] that best overlays ``a(t)`` on ``b(t − δ)`` (RMS over the overlap; 1 ms steps)."""
-    best, best_err = 0.0, math.inf
-    for d in np.arange(0.0, max_shift, 0.001):
-        bb = np.stack([np.interp(t_a - d, t_b, b[:, i]) for i in range(b.shape[1])], axis=1)
-        err = float(np.mean(np.sum((a - bb) ** 2, axis=1)))
-        if err < best_err:
-            best, best_err = float(d), err
-    return best
+def best_shift(t_a: np.ndarray, a: np.ndarray, t_b: np.ndarray, b: np.ndarray, max_shift: float = 0.5) -> float:
+    """The delay δ [s] (1 ms steps) that best overlays ``a(t)`` on ``b(t − δ)``."""
+    return time_lag(t_a, a, t_b, b, np.arange(0.0, max_shift, 0.001))[0]
 
 
 def distance_to_polyline(p: np.ndarray, line: np.ndarray, chunk: int = 400) -> np.ndarray:
@@ -106,8 +95,7 @@ def distance_to_polyline(p: np.ndarray, line: np.ndarray, chunk: int = 400) -> n
 
 def circle_error(p: np.ndarray) -> np.ndarray:
     """Distance [m] of points (N, 3) from the ideal 200 mm circle in the plane x = 0.60 m."""
-    radial = np.hypot(p[:, 1] - C[1], p[:, 2] - C[2]) - RADIUS
-    return np.hypot(radial, p[:, 0] - C[0])
+    return distance_to_circle(p, C, RADIUS, np.array([1.0, 0.0, 0.0]))
 
 
 def sim_parameters(path: str, output: str, duration: float, seed: int, turns: float = 1.0) -> dict:
@@ -159,12 +147,12 @@ def run_once(psi: float, path: str, output: str, duration: float = 10.0, seed: i
         status.wait_for(lambda m: bool(m) and m[-1].samples_accepted > 50 and 'POSITION' not in m[-1].reason,
                         60.0, 'the bridge reading the device')
         if path == 'ratchet':
-            ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0)
+            ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0, attempts=3)
         else:
             engage = ros.client(SetBool, names.TELEOP_ENGAGE)
-            ros.wait_until(lambda: ros.call(engage, SetBool.Request(data=True)) is not None
-                           and status.last.state == TeleopStatus.ENGAGED, 30.0, 'engaged')
-            ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0)
+            ros.call(engage, SetBool.Request(data=True), 30.0, attempts=3)
+            status.wait_for(lambda m: bool(m) and m[-1].state == TeleopStatus.ENGAGED, 30.0, 'engaged')
+            ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0, attempts=3)
         if run_time is None:
             from pa10_teleop.scripted import make_script
             run_time = make_script('freeform', centre=tuple(DEVICE_START), extent=tuple(sim['extent']),
@@ -248,7 +236,7 @@ def analyse(rec: dict) -> dict:
             out['joint_error_rms_deg'] = float(np.sqrt(np.mean(je ** 2)))
         # ZYZ: the mapped device orientation against the flange's, at the measured times
         kk = np.clip(np.searchsorted(rec['dev_t'], rec['js_t'][moving]), 0, len(rec['dev_t']) - 1)
-        a, b = zyz(R_map[kk]), zyz(Rm[moving])
+        a, b = zyz_angles(R_map[kk]), zyz_angles(Rm[moving])
         dz = np.degrees(np.abs(np.remainder(a - b + math.pi, 2 * math.pi) - math.pi))
         out['zyz_error_max_deg'] = [float(x) for x in dz.max(axis=0)]
         rec['_zyz'] = (rec['js_t'][moving] - t0, np.degrees(a), np.degrees(b))
