@@ -59,12 +59,8 @@ from pa10_teleop.profiles import LENGTH_UNITS, PROFILES, from_profile, profile, 
 _B, _F = BridgeParams(), ForceParams()
 #: The servo codes under which the servo takes no pose or twist target.
 SERVO_NOT_READY = {ServoStatus.NO_JOINT_STATE: 'servo has no joint_states', ServoStatus.PAUSED: 'servo paused'}
-#: A servo/status (50 Hz) older than this means the servo is gone [s].
+#: A servo/status (50 Hz) or the newest joint_states older than this means the node is gone [s].
 STATUS_TIMEOUT = 0.5
-#: A driver_state (10 Hz) older than this means the driver is gone [s]: its timer runs at normal
-#: priority and was measured up to 0.6 s late on a loaded machine, while its joint_states (which the
-#: servo watches) kept coming.
-DRIVER_STATE_TIMEOUT = 2.0
 
 SCHEMA = (
     Param('input_profile', 'crtk', 'device driver family: crtk (omni_base, SI), saw (omni_hd, m), omni_msgs '
@@ -355,15 +351,23 @@ class OmniBridge(Node):
             self.bridge.robot(T, psi, time_to_ns(msg.header.stamp) * 1e-9)
 
     def _readiness(self, now: float) -> tuple[bool, str, str]:
-        """(ready, why not, fault) of the PA10 command path."""
-        if self._driver is None or now - self._driver[0] > DRIVER_STATE_TIMEOUT:
-            return False, 'no driver_state', ''
-        d = self._driver[1]
-        if d.fault or d.estop_latched:
+        """(ready, why not, fault) of the PA10 command path.
+
+        The driver's state says whether it is faulted, disabled or in which mode; whether the arm is
+        alive comes from its joint_states (the servo's status reports them missing): the driver
+        publishes driver_state from a normal-priority timer, measured silent for up to 3.6 s on a
+        loaded machine while its joint_states kept coming.
+        """
+        d = self._driver[1] if self._driver is not None else None
+        if d is not None and (d.fault or d.estop_latched):
             return False, 'driver fault', d.fault_message or 'e-stop latched'
-        if not d.enabled:
+        if d is not None and not d.enabled:
             return False, 'driver disabled', ''
         if self.ik:
+            if d is None:
+                return False, 'no driver_state yet', ''
+            if now - self.bridge.robot_stamp > STATUS_TIMEOUT:
+                return False, 'no joint_states', ''
             if d.mode != DriverState.MODE_POSITION:
                 self._request_position_mode()
                 return False, 'driver not in POSITION mode', ''
