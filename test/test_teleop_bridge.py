@@ -51,7 +51,8 @@ def start_teleop(ros, sim=None, bridge=None):
     status = ros.collect(names.TELEOP_STATUS, TeleopStatus)
     poses = ros.collect(names.SERVO_POSE, PoseStamped)
     forces = ros.collect(names.OMNI_SERVO_CF, WrenchStamped)
-    status.wait_for_message(lambda m: m.samples_accepted > 10, 60.0, 'the bridge reading the device')
+    status.wait_for_message(lambda m: m.samples_accepted > 10 and m.robot_ready, 60.0,
+                            'the bridge reading the device, the PA10 ready')
     ros.wait_until(lambda: ros.node.count_subscribers(names.SERVO_POSE) >= 2, 30.0, 'servo/pose matched')
     return status, poses, forces, (ps, pb)
 

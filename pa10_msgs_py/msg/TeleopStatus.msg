@@ -10,6 +10,9 @@ std_msgs/Header header
 uint8 state
 # Why the last transition happened (or why an engage was refused).
 string reason
+# The PA10 command path can take commands (an engage would be accepted); why not otherwise.
+bool robot_ready
+string robot_why
 # When the last transition happened.
 builtin_interfaces/Time transition_stamp
 # input profile (crtk, saw, omni_msgs, geomagic_control), mode (position, rate, hybrid),

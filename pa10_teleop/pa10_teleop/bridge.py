@@ -291,10 +291,15 @@ class Bridge:
             return None, ''
         return Rejection.GLITCH, f'{jump * 1e3:.1f} mm in one sample'
 
-    def button(self, index: int, pressed: bool, now: float) -> None:
-        """A raw button state (1 or 2)."""
+    def button(self, index: int, pressed: bool, stamp: float) -> None:
+        """A raw button state (1 or 2) at ``stamp`` [s], the device's time of the edge.
+
+        Buttons are judged on the device samples' timeline (:meth:`step`): an edge takes effect when
+        the samples up to it have been mapped, so a clutch that arrives before the last samples of
+        a stroke (another topic, another queue) still lets the whole stroke through.
+        """
         if index in self.buttons:
-            self.buttons[index].set_raw(bool(pressed), now)
+            self.buttons[index].set_raw(bool(pressed), stamp)
 
     def robot(self, T: np.ndarray, psi: float, stamp: float) -> None:
         """The PA10's measured flange pose (4, 4) and arm angle [rad] at ``stamp``."""
@@ -322,10 +327,11 @@ class Bridge:
         self._changed = False
         self._logs = logs = []
         self._transitions_log = moves = []
+        tb = self.last.stamp if self.last is not None else now  # the buttons' time: the device timeline
         for b in self.buttons.values():
-            b.update(now)
-        self._check_buttons(now)
-        stop = self._transitions(now)
+            b.update(tb)
+        self._check_buttons(tb)
+        stop = self._transitions(now, tb)
         command = stop
         if self.fresh:
             self.fresh = False
@@ -346,12 +352,12 @@ class Bridge:
         self.discontinuity = False
         return self.filtered
 
-    def _check_buttons(self, now: float) -> None:
+    def _check_buttons(self, tb: float) -> None:
         for i, b in self.buttons.items():
-            if b.stable and not b.stuck and b.held_for(now) > self.p.button_stuck_time:
+            if b.stable and not b.stuck and b.held_for(tb) > self.p.button_stuck_time:
                 b.stuck = True
                 self.stuck_events += 1
-                self._logs.append(f'button {i} held for {b.held_for(now):.1f} s: stuck?')
+                self._logs.append(f'button {i} held for {b.held_for(tb):.1f} s: stuck?')
             other = self.buttons[3 - i]
             if b.stable and other.stable:
                 b.chord = True
@@ -363,7 +369,7 @@ class Bridge:
         age = now - self.last.stamp
         return '' if age <= self.p.stale_timeout else f'stale stream: no valid sample for {age * 1e3:.0f} ms'
 
-    def _transitions(self, now: float) -> Command | None:
+    def _transitions(self, now: float, tb: float) -> Command | None:
         """State changes from faults, readiness, buttons and requests; a stop command on disengage."""
         st, p = self.state, self.p
         persistent = self.invalid_reason is not None and now - self.invalid_since >= p.fault_after
@@ -382,9 +388,9 @@ class Bridge:
             return None
         self.reset_request = False
         if st is TeleopState.DISABLED:
-            self._maybe_engage(now)
+            self._maybe_engage(now, tb)
             return None
-        why = self._disengage_reason(now)
+        why = self._disengage_reason(now, tb)
         if why:
             self._go(TeleopState.DISABLED, why, now)
             return self._stop_command()
@@ -396,7 +402,7 @@ class Bridge:
             self._go(TeleopState.ENGAGED, 'clutch released: re-latched at the commanded pose', now)
         return None
 
-    def _engage_action(self, now: float) -> bool:
+    def _engage_action(self, tb: float) -> bool:
         """An explicit engage: a request, or the engage button pressed (after a release, without the
         other button, held ``engage_hold``)."""
         if self.engage_request is not None:
@@ -405,13 +411,13 @@ class Bridge:
         b = self.buttons[self.p.engage_button]
         if b.chord or b.fired or b.stuck:
             return False
-        if b.held_for(now) >= self.p.engage_hold:
+        if b.held_for(tb) >= self.p.engage_hold:
             b.fired = True
             return True
         return False
 
-    def _maybe_engage(self, now: float) -> None:
-        if not self._engage_action(now):
+    def _maybe_engage(self, now: float, tb: float) -> None:
+        if not self._engage_action(tb):
             return
         why = self._stream_ok(now) or ('' if self.robot_ready else f'robot not ready: {self.robot_why}')
         if not why and (self.robot_T is None or now - self.robot_stamp > 0.5):
@@ -423,7 +429,7 @@ class Bridge:
             return
         self._go(TeleopState.ALIGNING, 'engage', now)
 
-    def _disengage_reason(self, now: float) -> str:
+    def _disengage_reason(self, now: float, tb: float) -> str:
         p = self.p
         stream = self._stream_ok(now)
         if stream:
@@ -440,7 +446,7 @@ class Bridge:
         if p.engage_mode == 'hold':
             if not b.stable:
                 return f'deadman (button {p.engage_button}) released'
-        elif not b.chord and not b.fired and b.held_for(now) >= p.engage_hold:
+        elif not b.chord and not b.fired and b.held_for(tb) >= p.engage_hold:
             b.fired = True
             return f'engage button {p.engage_button} toggled off'
         if self.filtered is not None:

@@ -330,3 +330,24 @@ def test_bad_settings_are_refused():
         Bridge(BridgeParams(mode='rate', output='ik_position'))
     with pytest.raises(ValueError, match='mode'):
         Bridge(BridgeParams(mode='velocity'))
+
+
+def test_a_clutch_that_arrives_before_the_last_samples_of_a_stroke_lets_the_stroke_through():
+    r = Rig(scale=(1.0, 1.0, 1.0))
+    r.run(0.05)
+    r.engage()
+    r.run(0.5, move=[0.02, 0, 0])  # +10 mm
+    t_edge = r.t + DT
+    r.b.button(1, True, t_edge + 0.02)  # the press, stamped 20 ms after the newest sample, arrives early
+    r.buttons[0] = True
+    for _ in range(10):  # the samples of those 20 ms arrive after it: still mapped
+        r.t += DT
+        r.p = r.p + np.array([0.02, 0, 0]) * DT
+        r.b.sample(DeviceSample(r.t, r.p.copy(), r.R.copy()), r.t)
+        out = r.b.step(r.t)
+        if out.command is not None:
+            r.T = out.command.T
+    assert r.b.state is TeleopState.ENGAGED
+    r.run(0.05)
+    assert r.b.state is TeleopState.CLUTCHED
+    assert r.T[0, 3] - T_ROBOT[0, 3] == pytest.approx(0.010 + 0.0004, abs=2e-5)

@@ -59,8 +59,9 @@ from pa10_teleop.profiles import LENGTH_UNITS, PROFILES, from_profile, profile, 
 _B, _F = BridgeParams(), ForceParams()
 #: The servo codes under which the servo takes no pose or twist target.
 SERVO_NOT_READY = {ServoStatus.NO_JOINT_STATE: 'servo has no joint_states', ServoStatus.PAUSED: 'servo paused'}
-#: A servo/status (50 Hz) or the newest joint_states older than this means the node is gone [s].
-STATUS_TIMEOUT = 0.5
+#: A servo/status (50 Hz) or the newest joint_states older than this means the node is gone [s]
+#: (a live servo's status was measured 0.5 s late on a loaded machine).
+STATUS_TIMEOUT = 1.0
 
 SCHEMA = (
     Param('input_profile', 'crtk', 'device driver family: crtk (omni_base, SI), saw (omni_hd, m), omni_msgs '
@@ -257,17 +258,21 @@ class OmniBridge(Node):
         if self._new_sample:
             self._loop.wake()
 
+    def _button_stamp(self, msg: Joy) -> float:
+        ns = time_to_ns(msg.header.stamp)
+        return ns * 1e-9 if ns else self._now()
+
     def _on_button(self, index: int, msg: Joy) -> None:
         if len(msg.buttons) >= 1:
             with self._lock:
-                self.bridge.button(index, msg.buttons[0] != 0, self._now())
+                self.bridge.button(index, msg.buttons[0] != 0, self._button_stamp(msg))
 
     def _on_buttons(self, msg: Joy) -> None:
         if len(msg.buttons) >= 2:
-            now = self._now()
+            t = self._button_stamp(msg)
             with self._lock:
-                self.bridge.button(1, msg.buttons[0] != 0, now)
-                self.bridge.button(2, msg.buttons[1] != 0, now)
+                self.bridge.button(1, msg.buttons[0] != 0, t)
+                self.bridge.button(2, msg.buttons[1] != 0, t)
 
     def _on_joint_states(self, msg: JointState) -> None:
         self._js, self._js_new = msg, True
@@ -455,6 +460,7 @@ class OmniBridge(Node):
             now = self._now()
             st.header.stamp = ns_to_time(int(now * 1e9))
             st.state, st.reason = int(b.state), b.reason
+            st.robot_ready, st.robot_why = b.robot_ready, b.robot_why
             st.transition_stamp = ns_to_time(int(b.transition_time * 1e9))
             st.input_profile, st.mode = self.cfg['input_profile'], self.cfg['mode']
             st.output = 'servo_twist' if self.cfg['mode'] == 'rate' else self.cfg['output']
