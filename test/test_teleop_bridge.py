@@ -138,7 +138,8 @@ def test_glitches_nan_a_stuck_clutch_and_millimetres_are_refused_and_the_arm_hol
         faults = ['glitch@1.5', 'nan_sample@2.0', 'duplicate_stamp@2.2', 'button_stuck@2.5+2.0',
                   'millimetres@5.0']
         status, poses, _, _ = start_teleop(
-            ros, sim={'script': 'hold', 'presses': ['2@0.3+0.5'], 'faults': faults, 'fault_button': 1},
+            ros, sim={'script': 'hold', 'centre': [0.0, 0.020, 0.010], 'presses': ['2@0.3+0.5'], 'faults': faults,
+                      'fault_button': 1},
             bridge={'button_stuck_time': 1.0, **STALL_TOLERANT})
         p0 = flange(js.last)
         start_script(ros)
@@ -147,7 +148,7 @@ def test_glitches_nan_a_stuck_clutch_and_millimetres_are_refused_and_the_arm_hol
         assert end.glitches >= 1 and end.non_finite_samples >= 1 and end.unit_errors >= 1
         assert 'millimetres' in end.reason
         seen = status.snapshot()
-        assert any(m.state == TeleopStatus.CLUTCHED and m.button_stuck for m in seen), transitions(status)
+        assert any(m.state == TeleopStatus.CLUTCHED and m.button_stuck for m in seen)
         p = positions(poses.snapshot())
         assert len(p) > 100 and np.linalg.norm(p - p[0], axis=1).max() < 0.5e-3  # noise only
         arm = np.array([flange(m) for m in js.snapshot()])

@@ -91,6 +91,8 @@ SCHEMA = (
     Param('clutch_button', _B.clutch_button, 'the clutch button (1 = grey/front)', '', (1, 2), read_only=True),
     Param('engage_hold', _B.engage_hold, 'a press engages (or toggles off) when held this long', 's',
           (0.0, 5.0), read_only=True),
+    Param('button_stuck_time', _B.button_stuck_time, 'a button held longer than this is reported stuck (a stuck '
+          'engage button disengages)', 's', (0.5, 600.0), read_only=True),
     Param('stale_timeout', _B.stale_timeout, 'a sample older than this is refused; no valid sample for this '
           'long disengages', 's', (0.005, 1.0), read_only=True),
     Param('glitch_threshold', _B.glitch_threshold, 'a jump above this in one sample is a glitch (unless the '
@@ -146,8 +148,8 @@ def bridge_params(c: dict) -> BridgeParams:
                         damping=c['damping'], cap=c['force_cap'], rms_limit=c['force_rms_limit'],
                         ramp=c['force_ramp'])
     same = ('mode', 'output', 'rotation_scale', 'orientation_lock', 'engage_mode', 'engage_button', 'clutch_button',
-            'engage_hold', 'stale_timeout', 'glitch_threshold', 'max_device_distance', 'lowpass_cutoff',
-            'max_linear_speed', 'max_angular_speed', 'deadman_margin', 'rate_gain', 'rate_max_speed',
+            'engage_hold', 'button_stuck_time', 'stale_timeout', 'glitch_threshold', 'max_device_distance',
+            'lowpass_cutoff', 'max_linear_speed', 'max_angular_speed', 'deadman_margin', 'rate_gain', 'rate_max_speed',
             'arm_angle_mode', 'arm_angle', 'arm_angle_gain', 'force_feedback', 'force_rate')
     return BridgeParams(scale=tuple(c['scale']), alignment=rpy_matrix(c['alignment_rpy']),
                         workspace_centre=tuple(c['workspace_centre']),
