@@ -26,16 +26,18 @@ pytestmark = pytest.mark.integration
 M = load_model()
 Q0 = [0.0, 0.6, 0.3, 1.4, -0.4, 0.9, 0.2]  # bent, away from limits and singularities [rad]
 #: The bridge's stale timeout in the tests whose subject is not the stale stream. On this shared
-#: 2-core machine the simulator's stream stalls by up to 150 ms when other processes load it
-#: (measured: stamp gaps of 56-337 ms at load average 8-12); at the default 50 ms such a stall
-#: disengages the bridge, which is right for a real operator and wrong for a test of the clutch.
-#: The stale stream itself is tested at the default.
-STALL_TOLERANT = {'stale_timeout': 0.25}
+#: 2-core machine the simulator's stream stalls when other processes load it (measured: stamp gaps
+#: of 56-337 ms at load average 8-12); at the default 50 ms such a stall disengages the bridge, which
+#: is right for a real operator and wrong for a test of the clutch. The stale stream itself is
+#: tested at the default.
+STALL_TOLERANT = {'stale_timeout': 1.0}
+#: The servo's joint_states watchdog likewise (its default 0.5 s was seen to expire under that load).
+SERVO_TOLERANT = {'joint_state_timeout': 2.0}
 
 
 def start_pa10(ros, q0=Q0):
     ros.run('pa10_driver', 'driver', parameters={'initial_positions': list(q0)})
-    ros.run('pa10_kinematics', 'servo')
+    ros.run('pa10_kinematics', 'servo', parameters=SERVO_TOLERANT)
     js = ros.collect(names.JOINT_STATES, JointState, keep=2000)
     servo = ros.collect(names.SERVO_STATUS, ServoStatus, keep=2000)
     js.wait_for_count(1, 60.0)
@@ -159,25 +161,33 @@ def test_scale_and_alignment_per_axis_then_rate_and_hybrid_modes():
     align = [0.0, 0.0, math.pi / 2]  # device x → robot y, device y → robot -x, z → z
     R = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
     scale = np.array([1.5, 2.0, 2.5])
-    period = 1.5  # axis_sines: 0 → +40 mm → 0 on x, then y, then z
+    period = 2.0  # axis_sines: 0 → +40 mm → 0 on x, then y, then z
     with RosHarness() as ros:
         js, _ = start_pa10(ros)
         sim = {'script': 'axis_sines', 'period': period, 'presses': ['2@0.2+0.5'], 'lead_in': 1.0,
                'rigid_hand': True}
-        status, poses, _, procs = start_teleop(ros, sim=sim, bridge={'scale': list(scale), 'alignment_rpy': align,
-                                                                     **STALL_TOLERANT})
+        device = ros.collect(names.OMNI_MEASURED_CP, PoseStamped)
+        bridge = {'scale': [float(x) for x in scale], 'alignment_rpy': align, 'lowpass_cutoff': 0.0,
+                  **STALL_TOLERANT}
+        status, poses, _, procs = start_teleop(ros, sim=sim, bridge=bridge)
         start_script(ros)
         status.wait_for_message(lambda m: m.state == TeleopStatus.ENGAGED, 20.0, 'engaged')
         poses.wait_for(lambda m: len(m) > 0 and time_to_sec(m[-1].header.stamp) > time_to_sec(m[0].header.stamp)
                        + 1.0 + 3 * period, 30.0, 'the three axes')
         cmd = poses.snapshot()
         p, t = positions(cmd), np.array([time_to_sec(m.header.stamp) for m in cmd])
-        t0 = t[0] + (1.0 - 0.5)  # the first command is at engage, 0.5 s after the script's start
-        for axis in range(3):
-            k = int(np.argmin(np.abs(t - (t0 + (axis + 0.5) * period))))
-            d = np.zeros(3)
-            d[axis] = 0.040
-            np.testing.assert_allclose(p[k] - p[0], R @ (scale * d), atol=2e-3)  # sign and size per axis
+        dev = {time_to_sec(m.header.stamp): m.pose.position for m in device.snapshot()}
+        both = [(k, dev[t[k]]) for k in range(len(t)) if t[k] in dev]  # the command and its own sample
+        assert len(both) > 100  # (this process keeps what it can of the 500 Hz streams on a loaded machine)
+        k0, d0 = both[0]
+        d0 = np.array([d0.x, d0.y, d0.z])
+        for k, d in both:  # every command is the device's displacement, scaled per axis and aligned
+            expect = R @ (scale * (np.array([d.x, d.y, d.z]) - d0))
+            assert np.linalg.norm(p[k] - p[k0] - expect) < 0.5e-3, (t[k] - t[k0], p[k] - p[k0], expect)
+        for axis in range(3):  # and each axis went its full 40 mm, with its sign
+            u = R[:, axis]
+            assert (p - p[0]) @ u == pytest.approx(0.040 * scale[axis], abs=1e-3) or \
+                ((p - p[0]) @ u).max() == pytest.approx(0.040 * scale[axis], abs=1e-3)
         for proc in procs:
             proc.stop()
         # rate mode: the offset from the engage point commands a twist

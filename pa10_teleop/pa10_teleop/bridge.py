@@ -49,6 +49,10 @@ class Rejection(enum.Enum):
     GLITCH = 'jump above the glitch threshold'
 
 
+#: The fastest a hand moves the stylus [m/s] (our assumption): after a gap in the stream the device
+#: may be this far times the gap from its last sample without it being a glitch.
+DEVICE_MAX_SPEED = 1.0
+
 #: Rejections that, persisting for ``fault_after``, put the bridge into FAULT.
 FAULT_REJECTIONS = (Rejection.NON_FINITE, Rejection.BAD_QUATERNION, Rejection.WRONG_FRAME, Rejection.UNITS,
                     Rejection.GLITCH)
@@ -271,14 +275,15 @@ class Bridge:
         return self._glitch(s)
 
     def _glitch(self, s: DeviceSample) -> tuple[Rejection | None, str]:
-        """A jump from the last accepted sample is a glitch unless the next samples confirm it."""
+        """A jump from the last accepted sample is a glitch unless the next samples confirm it. After a
+        gap in the stream the device may have moved: the threshold grows with the time since that sample."""
         last = self.last
         if last is None or s.stamp - last.stamp > self.p.stale_timeout:
             self.suspects.clear()
             self.discontinuity = True  # a new stream: nothing to compare with
             return None, ''
         jump = float(np.linalg.norm(s.p - last.p))
-        if jump <= self.p.glitch_threshold:
+        if jump <= max(self.p.glitch_threshold, DEVICE_MAX_SPEED * (s.stamp - last.stamp)):
             self.suspects.clear()
             return None, ''
         if self.suspects and np.linalg.norm(s.p - self.suspects[-1].p) > self.p.glitch_threshold:

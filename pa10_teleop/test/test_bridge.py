@@ -351,3 +351,14 @@ def test_a_clutch_that_arrives_before_the_last_samples_of_a_stroke_lets_the_stro
     r.run(0.05)
     assert r.b.state is TeleopState.CLUTCHED
     assert r.T[0, 3] - T_ROBOT[0, 3] == pytest.approx(0.010 + 0.0004, abs=2e-5)
+
+
+def test_after_a_gap_in_the_stream_the_motion_is_not_taken_for_a_glitch():
+    r = Rig(scale=(1.0, 1.0, 1.0), stale_timeout=1.0)
+    r.run(0.05)
+    r.engage()
+    r.run(0.5, move=[0.0, 0.05, 0.0])
+    r.run(0.2, move=[0.0, 0.05, 0.0], sample=False)  # 200 ms without samples: the stylus moves 10 mm
+    r.run(0.3, move=[0.0, 0.05, 0.0])
+    assert r.b.counts[Rejection.GLITCH] == 0
+    assert r.T[1, 3] - T_ROBOT[1, 3] == pytest.approx(0.050, abs=1e-9)
