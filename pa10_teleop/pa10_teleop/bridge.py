@@ -425,8 +425,8 @@ class Bridge:
         if not self._engage_action(tb):
             return
         why = self._stream_ok(now) or ('' if self.robot_ready else f'robot not ready: {self.robot_why}')
-        if not why and (self.robot_T is None or now - self.robot_stamp > 0.5):
-            why = 'no recent robot state'
+        if not why and self.robot_T is None:
+            why = 'no robot state yet'
         if why:
             self.reason = f'engage refused: {why}'
             self._changed = True

@@ -27,7 +27,6 @@ import time
 import numpy as np
 import rclpy.duration
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState, Joy
 from std_msgs.msg import Float64
@@ -217,14 +216,7 @@ class OmniBridge(Node):
         else:
             for i, topic in enumerate(t['buttons'], start=1):
                 n.create_subscription(Joy, topic, lambda m, i=i: self._on_button(i, m), names.TRAJECTORY_QOS)
-        # joint_states (500 Hz) only matter at the force rate: a node of their own that the loop spins at
-        # its ticks takes the newest state (best effort, depth 1) instead of a callback per message.
-        self._js_node = Node(f'{self.get_name()}_joint_states', namespace=self.get_namespace(),
-                             context=self.context, start_parameter_services=False,
-                             cli_args=['--ros-args', '-r', f'__node:={self.get_name()}_joint_states'])
-        self._js_node.create_subscription(JointState, names.JOINT_STATES, self._on_joint_states, names.FEEDBACK_QOS)
-        self._js_executor = SingleThreadedExecutor(context=self.context)
-        self._js_executor.add_node(self._js_node)
+        n.create_subscription(JointState, names.JOINT_STATES, self._on_joint_states, names.FEEDBACK_QOS)
         n.create_subscription(ServoStatus, names.SERVO_STATUS, self._on_servo_status, names.FEEDBACK_QOS)
         n.create_subscription(DriverState, names.DRIVER_STATE, self._on_driver_state, names.FEEDBACK_QOS)
         self._ik_client = n.create_client(SolveIK, names.SOLVE_IK)
@@ -321,10 +313,8 @@ class OmniBridge(Node):
     def _cycle(self, tick: bool) -> bool:
         t0 = time.perf_counter()
         now = self._now()
-        if tick or self.bridge.state is TeleopState.ALIGNING:
-            self._js_executor.spin_once(timeout_sec=0.0)
-            if self._js_new:
-                self._robot_state()
+        if self._js_new and (tick or self.bridge.state is TeleopState.ALIGNING):
+            self._robot_state()  # at the force rate: the tracking force and the engage pose need no more
         with self._lock:
             self.bridge.robot_status(*self._readiness(now))
             sample = self._new_sample
@@ -370,11 +360,11 @@ class OmniBridge(Node):
             return False, 'driver fault', d.fault_message or 'e-stop latched'
         if d is not None and not d.enabled:
             return False, 'driver disabled', ''
+        if now - self.bridge.robot_stamp > STATUS_TIMEOUT:
+            return False, 'no recent joint_states', ''
         if self.ik:
             if d is None:
                 return False, 'no driver_state yet', ''
-            if now - self.bridge.robot_stamp > STATUS_TIMEOUT:
-                return False, 'no joint_states', ''
             if d.mode != DriverState.MODE_POSITION:
                 self._request_position_mode()
                 return False, 'driver not in POSITION mode', ''
@@ -493,8 +483,6 @@ class OmniBridge(Node):
         for _ in range(3):
             self._publish_force(np.zeros(3))
         self.force_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=0.5))
-        self._js_executor.shutdown(timeout_sec=1.0)
-        self._js_node.destroy_node()
         super().destroy_node()
 
 
