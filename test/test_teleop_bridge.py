@@ -185,9 +185,8 @@ def test_scale_and_alignment_per_axis_then_rate_and_hybrid_modes():
             expect = R @ (scale * (np.array([d.x, d.y, d.z]) - d0))
             assert np.linalg.norm(p[k] - p[k0] - expect) < 0.5e-3, (t[k] - t[k0], p[k] - p[k0], expect)
         for axis in range(3):  # and each axis went its full 40 mm, with its sign
-            u = R[:, axis]
-            assert (p - p[0]) @ u == pytest.approx(0.040 * scale[axis], abs=1e-3) or \
-                ((p - p[0]) @ u).max() == pytest.approx(0.040 * scale[axis], abs=1e-3)
+            reach = ((p - p[0]) @ R[:, axis]).max()
+            assert reach == pytest.approx(0.040 * scale[axis], abs=1e-3), (axis, np.ptp(p, axis=0))
         for proc in procs:
             proc.stop()
         # rate mode: the offset from the engage point commands a twist
