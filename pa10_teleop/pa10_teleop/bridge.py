@@ -275,26 +275,31 @@ class Bridge:
         return self._glitch(s)
 
     def _glitch(self, s: DeviceSample) -> tuple[Rejection | None, str]:
-        """A jump from the last accepted sample is a glitch unless the next samples confirm it. After a
-        gap in the stream the device may have moved: the threshold grows with the time since that sample."""
+        """A jump above the threshold from the last accepted sample is a glitch unless the next samples
+        confirm it (a glitch reverts; the device does not). A confirmed jump that a hand could have
+        made in the time since that sample (a gap in the stream) is motion, mapped as such; a faster
+        one is a discontinuity (an encoder reset): the mapping re-latches so the robot does not jump."""
         last = self.last
         if last is None or s.stamp - last.stamp > self.p.stale_timeout:
             self.suspects.clear()
             self.discontinuity = True  # a new stream: nothing to compare with
             return None, ''
         jump = float(np.linalg.norm(s.p - last.p))
-        if jump <= max(self.p.glitch_threshold, DEVICE_MAX_SPEED * (s.stamp - last.stamp)):
+        if jump <= self.p.glitch_threshold:
             self.suspects.clear()
             return None, ''
         if self.suspects and np.linalg.norm(s.p - self.suspects[-1].p) > self.p.glitch_threshold:
             self.suspects.clear()
         self.suspects.append(s)
-        if len(self.suspects) >= self.p.glitch_confirm:  # consistent: the device really is there
-            self.suspects.clear()
+        if len(self.suspects) < self.p.glitch_confirm:
+            return Rejection.GLITCH, f'{jump * 1e3:.1f} mm in one sample'
+        first = self.suspects[0]
+        self.suspects.clear()
+        if float(np.linalg.norm(first.p - last.p)) > DEVICE_MAX_SPEED * (first.stamp - last.stamp) + \
+                self.p.glitch_threshold:
             self.discontinuity = True
             self._logs.append(f'device position jumped {jump * 1e3:.1f} mm and stayed: taken as the new position')
-            return None, ''
-        return Rejection.GLITCH, f'{jump * 1e3:.1f} mm in one sample'
+        return None, ''
 
     def button(self, index: int, pressed: bool, stamp: float) -> None:
         """A raw button state (1 or 2) at ``stamp`` [s], the device's time of the edge.

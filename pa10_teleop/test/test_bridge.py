@@ -360,5 +360,18 @@ def test_after_a_gap_in_the_stream_the_motion_is_not_taken_for_a_glitch():
     r.run(0.5, move=[0.0, 0.05, 0.0])
     r.run(0.2, move=[0.0, 0.05, 0.0], sample=False)  # 200 ms without samples: the stylus moves 10 mm
     r.run(0.3, move=[0.0, 0.05, 0.0])
-    assert r.b.counts[Rejection.GLITCH] == 0
-    assert r.T[1, 3] - T_ROBOT[1, 3] == pytest.approx(0.050, abs=1e-9)
+    assert r.b.counts[Rejection.GLITCH] == 2  # held back until the next samples confirm the jump
+    assert r.T[1, 3] - T_ROBOT[1, 3] == pytest.approx(0.050, abs=1e-9)  # then mapped: nothing lost
+
+
+def test_a_glitch_after_a_gap_is_still_refused():
+    r = Rig(stale_timeout=1.0)
+    r.run(0.05)
+    r.engage()
+    r.run(0.1, sample=False)  # a 100 ms gap
+    r.p = np.array([0.0, 0.03, 0.0])  # and then a one-sample 30 mm jump
+    r.run(DT)
+    r.p = np.zeros(3)
+    r.run(0.05)
+    assert r.b.counts[Rejection.GLITCH] == 1
+    np.testing.assert_allclose(r.T, T_ROBOT, atol=1e-12)
