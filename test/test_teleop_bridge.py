@@ -102,7 +102,7 @@ def test_clutch_ratchet_travel_no_motion_while_clutched_and_no_jump_on_release()
         p = positions(cmd)
         t = np.array([time_to_sec(m.header.stamp) for m in cmd])
         # travel: 3 strokes x 60 mm x scale 1, within 1 mm (the commanded path and the arm)
-        assert p[-1, 0] - p[0, 0] == pytest.approx(0.180, abs=1e-3)
+        assert p[-1, 0] - p[0, 0] == pytest.approx(0.180, abs=1e-3), (tr, p[::200, 0])
         js.wait_for(lambda m: max(abs(v) for v in m[-1].velocity) < 1e-3, 10.0, 'the arm at rest')
         assert flange(js.last)[0] - p_start[0] == pytest.approx(0.180, abs=1e-3)
         for (t_in, s_in, _), (t_out, _, why) in zip(tr, tr[1:]):
