@@ -137,8 +137,8 @@ def latency_round(output: str, seconds: float) -> dict:
                                                                                               PoseStamped)
         cmd = ros.collect(topic, mtype, with_info=True)
         vel = ros.collect(names.COMMAND_VELOCITY, JointState, with_info=True) if output == 'servo_pose' else None
-        status.wait_for(lambda m: bool(m) and m[-1].samples_accepted > 100 and 'POSITION' not in m[-1].reason,
-                        60.0, 'the bridge reading the device')
+        status.wait_for(lambda m: bool(m) and m[-1].samples_accepted > 100 and m[-1].robot_ready, 60.0,
+                        'the bridge reading the device, the PA10 ready')
         ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0, attempts=3)
         engage = ros.client(SetBool, names.TELEOP_ENGAGE)
         ros.call(engage, SetBool.Request(data=True), 30.0, attempts=3)

@@ -144,8 +144,8 @@ def run_once(psi: float, path: str, output: str, duration: float = 10.0, seed: i
                          else (names.SERVO_POSE, PoseStamped))
         cmd = ros.collect(ctopic, ctype, with_info=True)
         vel = ros.collect(names.COMMAND_VELOCITY, JointState, with_info=True) if output == 'servo_pose' else None
-        status.wait_for(lambda m: bool(m) and m[-1].samples_accepted > 50 and 'POSITION' not in m[-1].reason,
-                        60.0, 'the bridge reading the device')
+        status.wait_for(lambda m: bool(m) and m[-1].samples_accepted > 50 and m[-1].robot_ready, 60.0,
+                        'the bridge reading the device, the PA10 ready')
         if path == 'ratchet':
             ros.call(ros.client(Trigger, names.OMNI_SIM_START), Trigger.Request(), 30.0, attempts=3)
         else:
