@@ -64,6 +64,12 @@ PATHS = ('circle', 'freeform')
 OUTPUTS = ('servo_pose', 'ik_position')
 #: The thesis sampled the device every 10 ms.
 THESIS_RATE = 100.0
+#: Stale-stream timeout of the bridge and joint_states timeout of the servo in E2: on this shared
+#: 2-core machine the streams stall by 50-350 ms when other processes load it, and at the defaults
+#: (50 ms, 0.5 s) such a stall disengages a run that is not about stalls. The stale stream is tested
+#: at the default (test/test_teleop_bridge.py).
+STALL_TOLERANT_BRIDGE = {'stale_timeout': 1.0}
+STALL_TOLERANT_SERVO = {'joint_state_timeout': 2.0}
 
 
 def start_pose() -> np.ndarray:
@@ -129,11 +135,11 @@ def run_once(psi: float, path: str, output: str, duration: float = 10.0, seed: i
         T0[:3, 3] = C + [-0.12, 0.0, 0.0]  # the strokes go +x: 3 x 60 mm x 1 from 0.48 m
     q0 = ik(T0, psi, model=model)
     run_time = {'circle': duration * turns, 'freeform': None, 'hold': 5.0, 'ratchet': 1.5 + 3 * 3.2}[path]
-    bridge = {'output': output, 'scale': [1.0] * 3 if path == 'ratchet' else [SCALE] * 3}
+    bridge = {'output': output, 'scale': [1.0] * 3 if path == 'ratchet' else [SCALE] * 3, **STALL_TOLERANT_BRIDGE}
     with RosHarness(check_exit_codes=False) as ros:
         ros.run('pa10_driver', 'driver', parameters={'initial_positions': [float(x) for x in q0]})
         ros.run('pa10_kinematics', 'ik_service' if output == 'ik_position' else 'servo',
-                parameters={'publish_kinematic_state': False} if output == 'ik_position' else {})
+                parameters={'publish_kinematic_state': False} if output == 'ik_position' else STALL_TOLERANT_SERVO)
         sim = sim_parameters(path, output, duration, seed, turns)
         ros.run('pa10_teleop', 'omni_sim', parameters=sim)
         ros.run('pa10_teleop', 'omni_bridge', parameters=bridge)
