@@ -41,6 +41,9 @@ from pa10_teleop.scripted import CircleScript
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 RESULTS = os.path.join(ROOT, 'bench', 'results')
 DT = 0.002  # device period [s]
+#: The bridge's stale-stream timeout in the DDS rounds: at the default 50 ms, stalls of this shared
+#: machine under load (50-350 ms measured) disengage a round after a few hundred samples.
+STALE_TIMEOUT = 1.0
 
 
 def robot_start(model) -> tuple[np.ndarray, np.ndarray]:
@@ -129,9 +132,10 @@ def latency_round(output: str, seconds: float) -> dict:
         if output == 'ik_position':
             ros.run('pa10_kinematics', 'ik_service', parameters={'publish_kinematic_state': False})
         else:
-            ros.run('pa10_kinematics', 'servo')
+            ros.run('pa10_kinematics', 'servo', parameters={'joint_state_timeout': 2.0})
         ros.run('pa10_teleop', 'omni_sim', parameters={'script': 'pa10_circle', 'autostart': False})
-        ros.run('pa10_teleop', 'omni_bridge', parameters={'output': output, 'scale': [4.0, 4.0, 4.0]})
+        ros.run('pa10_teleop', 'omni_bridge', parameters={'output': output, 'scale': [4.0, 4.0, 4.0],
+                                                          'stale_timeout': STALE_TIMEOUT})
         status = ros.collect(names.TELEOP_STATUS, TeleopStatus, keep=100)
         topic, mtype = (names.COMMAND_POSITION, JointState) if output == 'ik_position' else (names.SERVO_POSE,
                                                                                               PoseStamped)
