@@ -137,8 +137,9 @@ def test_a_stale_stream_disengages_within_50_ms_and_the_arm_holds():
 def test_glitches_nan_a_stuck_clutch_and_millimetres_are_refused_and_the_arm_holds():
     with RosHarness() as ros:
         js, _ = start_pa10(ros)
-        faults = ['glitch@1.5', 'nan_sample@2.0', 'duplicate_stamp@2.2', 'button_stuck@2.5+2.0',
-                  'millimetres@5.0']
+        # each one-sample fault four times: the stream is best effort, and a loaded bridge may miss a sample
+        faults = [f'{f}@{t + 0.1 * k:.1f}' for f, t in (('glitch', 1.2), ('nan_sample', 1.7), ('duplicate_stamp', 2.2))
+                  for k in range(4)] + ['button_stuck@2.8+2.0', 'millimetres@5.3']
         status, poses, _, _ = start_teleop(
             ros, sim={'script': 'hold', 'centre': [0.0, 0.020, 0.010], 'presses': ['2@0.3+0.5'], 'faults': faults,
                       'fault_button': 1},
